@@ -1,0 +1,169 @@
+"""OpenGL's fixed-function lighting equation per vertex, in eye space (GL_LIGHTING.md).
+
+    c = e_m + a_m * a_global
+        + Σ_i att_i · spot_i · [ a_m * a_i + (n⊙VP_i) d_m * d_i + f_i (n⊙h_i)^s_m  s_m * s_i ]
+
+clamped to [0, 1] per vertex. The sum is gathered per light into three (V, 3) accumulators
+(ambient, diffuse and specular light reaching the vertex), so the material colors multiply once:
+
+    c = e_m + a_m * (a_global + A) + d_m * D + s_m * S
+
+Which code exists is decided by a static `LightingKey` (Mesa's ffvertex_prog state key): a
+disabled light costs nothing, a 180° spot skips the cone, unit attenuation skips the distance
+terms, a directional light skips the vertex-to-light vector, a zero specular skips the highlight,
+an infinite viewer uses the constant (0, 0, 1), one-sided lighting computes one color per vertex.
+
+Boundaries are NaN-free in values and gradients: a zero normal or a vertex exactly at a light
+gives a zero direction (n·VP = 0); pow(x, s) is exp(s log x) for x > 0, 1 for s = 0 and 0 for
+x = 0 < s, with the log never evaluated at 0.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .state import Light, Lighting
+
+
+class LightKey(NamedTuple):
+    """What code one enabled light needs."""
+
+    directional: bool  # position w == 0: VP constant, no attenuation
+    spot: bool         # cutoff != 180
+    attenuated: bool   # attenuation != (1, 0, 0)
+    specular: bool     # light and some material specular non-zero
+
+
+class LightingKey(NamedTuple):
+    """Static configuration of a whole lighting state: one entry per GL light (None = off)."""
+
+    lights: tuple[LightKey | None, ...]
+    local_viewer: bool
+    two_side: bool
+
+
+def lighting_key(lighting: Lighting, generic: frozenset[tuple[int, str]] = frozenset()) -> LightingKey:
+    """The key of `lighting`. `generic` holds (light index, field) pairs that must keep their
+    general code because they will change (free parameters of a fit): "spot", "attenuated",
+    "specular". Whether a light is directional (w = 0) is discrete and always read from w."""
+    any_material_specular = any(
+        np.any(np.asarray(m.specular)[:3] != 0) or np.any(np.asarray(m.back_or_front.specular)[:3] != 0)
+        for m in lighting.materials.values())
+    keys = []
+    for i, light in enumerate(lighting.lights):
+        if not light.enabled:
+            keys.append(None)
+            continue
+        g = {f for (j, f) in generic if j == i}
+        w = float(np.asarray(light.position)[3])
+        att = np.asarray([light.constant_attenuation, light.linear_attenuation,
+                          light.quadratic_attenuation], dtype=np.float64)
+        directional = w == 0.0
+        keys.append(LightKey(
+            directional=directional,
+            spot="spot" in g or float(light.spot_cutoff) != 180.0,
+            attenuated=not directional and ("attenuated" in g or not np.array_equal(att, [1, 0, 0])),
+            specular="specular" in g or (any_material_specular and
+                                         bool(np.any(np.asarray(light.specular)[:3] != 0)))))
+    return LightingKey(tuple(keys), lighting.light_model.local_viewer, lighting.light_model.two_side)
+
+
+def generic_key(lighting: Lighting) -> LightingKey:
+    """The unspecialized key: every enabled light runs the spot, attenuation and highlight code."""
+    keys = tuple(None if not l.enabled else LightKey(
+        directional=(d := float(np.asarray(l.position)[3]) == 0.0), spot=True,
+        attenuated=not d, specular=True) for l in lighting.lights)
+    return LightingKey(keys, lighting.light_model.local_viewer, lighting.light_model.two_side)
+
+
+def _normalize(v: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(unit v, |v|) along the last axis; a zero vector gives (0, 0) with zero gradients."""
+    n2 = jnp.sum(v * v, axis=-1, keepdims=True)
+    ok = n2 > 0
+    norm = jnp.sqrt(jnp.where(ok, n2, 1.0))
+    return jnp.where(ok, v / norm, 0.0), jnp.where(ok, norm, 0.0)
+
+
+def safe_pow(x: jax.Array, s: jax.Array) -> jax.Array:
+    """x**s for x >= 0, s >= 0 as GL/Mesa define it: pow(0, s) = 0 for s > 0, pow(x, 0) = 1."""
+    pos = x > 0
+    val = jnp.exp(s * jnp.log(jnp.where(pos, x, 1.0)))
+    return jnp.where(pos, val, jnp.where(s == 0, 1.0, 0.0))
+
+
+def _eye_light(light: Light, modelview: np.ndarray, dtype) -> tuple[jax.Array, jax.Array]:
+    """GL_POSITION (4,) and GL_SPOT_DIRECTION (3,) in eye coordinates."""
+    if light.frame == "world":
+        m = jnp.asarray(modelview, dtype)
+        return m @ light.position, m[:3, :3] @ light.spot_direction
+    return light.position, light.spot_direction
+
+
+def shade_vertices(key: LightingKey, lighting: Lighting, eye_positions: jax.Array,
+                   eye_normals: jax.Array, material: jax.Array, modelview: np.ndarray
+                   ) -> tuple[jax.Array, jax.Array | None]:
+    """Clamped RGB vertex colors.
+
+    eye_positions, eye_normals: (V, 3) eye space (normals need not be unit); material: (V,) int
+    index into `lighting.materials`; modelview: (4, 4) viewing matrix for world-frame lights.
+    Returns (front (V, 3), back (V, 3) or None): back is lit with −n and the back material,
+    computed only with two-sided lighting."""
+    dtype = eye_positions.dtype
+    mats = list(lighting.materials.values())
+
+    def gather(field, back):
+        table = jnp.stack([getattr(m.back_or_front if back else m, field) for m in mats])
+        return table.astype(dtype)[material]
+
+    n, _ = _normalize(eye_normals)
+    if key.local_viewer:
+        ve, _ = _normalize(-eye_positions)
+    else:
+        ve = jnp.array([0.0, 0.0, 1.0], dtype)
+    sides = (False, True) if key.two_side else (False,)
+    shin = {b: gather("shininess", b) for b in sides}
+    acc = {b: [0.0, 0.0, 0.0] for b in sides}  # A, D, S per side, each (V, 3)
+    for lk, light in zip(key.lights, lighting.lights):
+        if lk is None:
+            continue
+        pos, spot_dir = _eye_light(light, modelview, dtype)
+        if lk.directional:
+            vp, _ = _normalize(pos[:3])
+            vp = jnp.broadcast_to(vp, eye_positions.shape)
+            dist = None
+        else:
+            vp, dist = _normalize(pos[:3] / pos[3] - eye_positions)
+        scale = jnp.ones(eye_positions.shape[:1] + (1,), dtype)
+        if lk.attenuated:
+            scale = scale / (light.constant_attenuation + light.linear_attenuation * dist
+                             + light.quadratic_attenuation * dist * dist)
+        if lk.spot:
+            sd, _ = _normalize(spot_dir)
+            t = jnp.maximum(jnp.sum(-vp * sd, axis=-1, keepdims=True), 0.0)
+            inside = t > jnp.cos(jnp.deg2rad(light.spot_cutoff))
+            cone = jnp.where(inside, safe_pow(t, light.spot_exponent), 0.0)
+            scale = scale * jnp.where(light.spot_cutoff == 180.0, 1.0, cone)
+        ndl = jnp.sum(n * vp, axis=-1, keepdims=True)
+        if lk.specular:
+            h, _ = _normalize(vp + ve)
+            ndh = jnp.sum(n * h, axis=-1, keepdims=True)
+        for b in sides:
+            sign = -1.0 if b else 1.0
+            acc[b][0] = acc[b][0] + scale * light.ambient[:3]
+            acc[b][1] = acc[b][1] + scale * jnp.maximum(sign * ndl, 0.0) * light.diffuse[:3]
+            if lk.specular:
+                facing = sign * ndl > 0
+                hl = safe_pow(jnp.maximum(sign * ndh, 0.0), shin[b][:, None])
+                acc[b][2] = acc[b][2] + scale * jnp.where(facing, hl, 0.0) * light.specular[:3]
+    g = lighting.light_model.ambient[:3].astype(dtype)
+    out = []
+    for b in sides:
+        a_sum, d_sum, s_sum = acc[b]
+        c = (gather("emission", b)[:, :3] + gather("ambient", b)[:, :3] * (g + a_sum)
+             + gather("diffuse", b)[:, :3] * d_sum + gather("specular", b)[:, :3] * s_sum)
+        out.append(jnp.clip(jnp.broadcast_to(c, eye_positions.shape), 0.0, 1.0))
+    return out[0], (out[1] if key.two_side else None)

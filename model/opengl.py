@@ -1,0 +1,248 @@
+"""The reference renderer: real OpenGL 1.x fixed-function lighting through Mesa's OSMesa.
+
+`GLRenderer(width, height).render(scene, view, lighting)` draws `scene.mesh` with the GL state
+that GL_LIGHTING.md describes and returns the (H, W, 3) uint8 image, row 0 at the top. The mesh
+is turned once into de-indexed client vertex arrays (positions, normals (N, 3) float64, in draw
+order) plus a list of draw calls per material run; each render only loads lighting, materials
+and matrices and replays the draw calls, so re-rendering with changed constants is cheap.
+
+Primitives: consecutive triangles of one `mesh.face` with `provoking == 0` are one GL_POLYGON
+(vertices t[first][0], t[first][1], then t[k][2] for each of its triangles: the fan GL draws);
+a triangle with `provoking == 2` is a GL_TRIANGLES triangle with its corners in stored order.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from .state import MAX_LIGHTS, Lighting, Material, validate
+
+_GL = None  # (OpenGL.GL, OpenGL.osmesa, OpenGL.arrays) once imported
+
+
+def _gl():
+    """Import PyOpenGL on the OSMesa platform (once); RuntimeError when that is impossible."""
+    global _GL
+    if _GL is None:
+        os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
+        try:
+            from OpenGL import GL, arrays, osmesa
+            osmesa.OSMesaCreateContextExt  # noqa: B018 - fails when libOSMesa is missing
+        except Exception as exc:  # ImportError, or PyOpenGL's own platform errors
+            raise RuntimeError("OpenGL reference renderer unavailable (PYOPENGL_PLATFORM="
+                               f"{os.environ.get('PYOPENGL_PLATFORM')!r}): {exc}; "
+                               "install libosmesa6 and PyOpenGL") from exc
+        _GL = (GL, osmesa, arrays)
+    return _GL
+
+
+def _f32(x) -> np.ndarray:
+    return np.ascontiguousarray(np.asarray(x, np.float32))
+
+
+@dataclass(frozen=True)
+class _Geometry:
+    """A mesh ready to draw. positions, normals (N, 3) float64 in draw order; runs: one
+    (material index, calls) per run of consecutive primitives of one material, calls a list of
+    (mode, firsts (P,) int32, counts (P,) int32) drawn in order."""
+
+    positions: np.ndarray
+    normals: np.ndarray
+    runs: tuple
+
+
+def _build_geometry(mesh, GL) -> _Geometry:
+    tri = np.asarray(mesh.triangles, np.int64).reshape(-1, 3)
+    t = len(tri)
+    poly = np.asarray(mesh.provoking).reshape(-1) == 0
+    face = np.asarray(mesh.face).reshape(-1)
+    mat = np.asarray(mesh.material)[tri[:, 0]] if t else np.zeros(0, np.int64)
+    # A triangle starts a primitive unless it continues the polygon of the triangle before it.
+    cont = np.zeros(t, bool)
+    if t > 1:
+        cont[1:] = poly[1:] & poly[:-1] & (face[1:] == face[:-1]) & (mat[1:] == mat[:-1])
+    start = ~cont
+    emit = np.ones((t, 3), bool)
+    emit[cont, :2] = False                      # a continuing fan triangle adds only t[k][2]
+    order = tri[emit]                           # vertex indices in draw order
+    per_tri = emit.sum(axis=1)
+    vstart = np.concatenate([[0], np.cumsum(per_tri)])
+    prim_tri = np.flatnonzero(start)            # first triangle of each primitive
+    firsts = vstart[prim_tri]
+    counts = np.diff(np.append(firsts, len(order)))
+    kind = poly[prim_tri]                       # True: GL_POLYGON, False: GL_TRIANGLES
+    pmat = mat[prim_tri]
+    runs = []
+    p = 0
+    while p < len(prim_tri):                    # split into material runs, then draw calls
+        q = p
+        while q < len(prim_tri) and pmat[q] == pmat[p]:
+            q += 1
+        calls, a = [], p
+        while a < q:
+            b = a
+            while b < q and kind[b] == kind[a]:
+                b += 1
+            if kind[a]:
+                calls.append((GL.GL_POLYGON, firsts[a:b].astype(np.int32),
+                              counts[a:b].astype(np.int32)))
+            else:
+                calls.append((GL.GL_TRIANGLES, firsts[a:a + 1].astype(np.int32),
+                              np.array([counts[a:b].sum()], np.int32)))
+            a = b
+        runs.append((int(pmat[p]), tuple(calls)))
+        p = q
+    pos = np.ascontiguousarray(np.asarray(mesh.positions, np.float64)[order])
+    nrm = np.ascontiguousarray(np.asarray(mesh.normals, np.float64)[order])
+    return _Geometry(pos.reshape(-1, 3), nrm.reshape(-1, 3), tuple(runs))
+
+
+class GLRenderer:
+    """One OSMesa RGBA context (24-bit depth) and its (height, width, 4) uint8 color buffer,
+    created on the first render. Geometry is cached for the last `scene.mesh` object drawn."""
+
+    def __init__(self, width: int, height: int):
+        self.width, self.height = int(width), int(height)
+        self._ctx = None
+        self._buf = None
+        self._mesh = None
+        self._geom: _Geometry | None = None
+
+    def _make_current(self):
+        GL, osmesa, arrays = _gl()
+        if self._ctx is None:
+            try:
+                ctx = osmesa.OSMesaCreateContextExt(osmesa.OSMESA_RGBA, 24, 0, 0, None)
+            except Exception as exc:
+                raise RuntimeError(f"OSMesa context creation failed: {exc}; "
+                                   "install libosmesa6 and PyOpenGL") from exc
+            if not ctx:
+                raise RuntimeError("OSMesaCreateContextExt returned no context; "
+                                   "install libosmesa6 and PyOpenGL")
+            self._ctx = ctx
+            self._buf = arrays.GLubyteArray.zeros((self.height, self.width, 4))
+        if not osmesa.OSMesaMakeCurrent(self._ctx, self._buf, GL.GL_UNSIGNED_BYTE,
+                                        self.width, self.height):
+            raise RuntimeError(f"OSMesaMakeCurrent failed for {self.width}x{self.height}")
+        return GL
+
+    def close(self) -> None:
+        """Destroy the context (a later render creates a new one)."""
+        if self._ctx is not None and _GL is not None:
+            _GL[1].OSMesaDestroyContext(self._ctx)
+        self._ctx = self._buf = self._mesh = self._geom = None
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    @staticmethod
+    def _set_lights(GL, lighting: Lighting, modelview: np.ndarray) -> None:
+        lm = lighting.light_model
+        GL.glLightModelfv(GL.GL_LIGHT_MODEL_AMBIENT, _f32(lm.ambient))
+        GL.glLightModeli(GL.GL_LIGHT_MODEL_LOCAL_VIEWER, int(bool(lm.local_viewer)))
+        GL.glLightModeli(GL.GL_LIGHT_MODEL_TWO_SIDE, int(bool(lm.two_side)))
+        for i in range(MAX_LIGHTS):
+            li = GL.GL_LIGHT0 + i
+            if i >= len(lighting.lights) or not lighting.lights[i].enabled:
+                GL.glDisable(li)
+                if i >= len(lighting.lights):
+                    continue
+            else:
+                GL.glEnable(li)
+            light = lighting.lights[i]
+            for key, pname in (("ambient", GL.GL_AMBIENT), ("diffuse", GL.GL_DIFFUSE),
+                               ("specular", GL.GL_SPECULAR)):
+                GL.glLightfv(li, pname, _f32(getattr(light, key)))
+            for key, pname in (("spot_exponent", GL.GL_SPOT_EXPONENT),
+                               ("spot_cutoff", GL.GL_SPOT_CUTOFF),
+                               ("constant_attenuation", GL.GL_CONSTANT_ATTENUATION),
+                               ("linear_attenuation", GL.GL_LINEAR_ATTENUATION),
+                               ("quadratic_attenuation", GL.GL_QUADRATIC_ATTENUATION)):
+                GL.glLightf(li, pname, float(np.asarray(getattr(light, key), np.float32)))
+            GL.glMatrixMode(GL.GL_MODELVIEW)
+            GL.glLoadMatrixd(modelview if light.frame == "world" else np.eye(4))
+            GL.glLightfv(li, GL.GL_POSITION, _f32(light.position))
+            GL.glLightfv(li, GL.GL_SPOT_DIRECTION, _f32(light.spot_direction))
+
+    @staticmethod
+    def _set_material(GL, m: Material) -> None:
+        for side, mm in ((GL.GL_FRONT, m), (GL.GL_BACK, m.back_or_front)):
+            for key, pname in (("ambient", GL.GL_AMBIENT), ("diffuse", GL.GL_DIFFUSE),
+                               ("specular", GL.GL_SPECULAR), ("emission", GL.GL_EMISSION)):
+                GL.glMaterialfv(side, pname, _f32(getattr(mm, key)))
+            GL.glMaterialf(side, GL.GL_SHININESS, float(np.asarray(mm.shininess, np.float32)))
+
+    def render(self, scene, view: int = 0, lighting: Lighting | None = None) -> np.ndarray:
+        """Draw `scene` as seen by `scene.views[view].camera`, lit by `lighting` (default
+        `scene.lighting_for(view)`). Returns (height, width, 3) uint8 RGB, row 0 at the top."""
+        if (scene.width, scene.height) != (self.width, self.height):
+            raise ValueError(f"scene is {scene.width}x{scene.height}, renderer is "
+                             f"{self.width}x{self.height}")
+        if scene.shade_model not in ("smooth", "flat"):
+            raise ValueError(f"shade_model = {scene.shade_model!r}; valid: 'smooth', 'flat'")
+        lighting = scene.lighting_for(view) if lighting is None else lighting
+        validate(lighting)
+        mesh = scene.mesh
+        names = tuple(mesh.material_names) or lighting.material_names
+        missing = sorted({names[i] for i in np.unique(mesh.material)} - set(lighting.materials))
+        if missing:
+            raise ValueError(f"material(s) {missing} used by the mesh are not in the lighting; "
+                             f"defined: {list(lighting.materials)}")
+        cam = scene.views[view].camera
+        proj = np.ascontiguousarray(np.asarray(cam.projection, np.float64).T)
+        mv = np.ascontiguousarray(np.asarray(cam.modelview, np.float64).T)
+
+        GL = self._make_current()
+        if self._mesh is not mesh:
+            self._geom, self._mesh = _build_geometry(mesh, GL), mesh
+        geom = self._geom
+        GL.glViewport(0, 0, self.width, self.height)
+        GL.glClearColor(*(float(c) for c in scene.background[:3]), 1.0)
+        GL.glClearDepth(1.0)
+        for cap, on in ((GL.GL_DEPTH_TEST, True), (GL.GL_LIGHTING, True),
+                        (GL.GL_NORMALIZE, True), (GL.GL_CULL_FACE, False),
+                        (GL.GL_DITHER, False), (GL.GL_COLOR_MATERIAL, False),
+                        (GL.GL_BLEND, False)):
+            (GL.glEnable if on else GL.glDisable)(cap)
+        GL.glDepthFunc(GL.GL_LESS)
+        GL.glShadeModel(GL.GL_FLAT if scene.shade_model == "flat" else GL.GL_SMOOTH)
+        GL.glMatrixMode(GL.GL_PROJECTION)
+        GL.glLoadMatrixd(proj)
+        self._set_lights(GL, lighting, mv)
+        GL.glMatrixMode(GL.GL_MODELVIEW)
+        GL.glLoadMatrixd(mv)
+        GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
+
+        if geom.runs:
+            GL.glEnableClientState(GL.GL_VERTEX_ARRAY)
+            GL.glEnableClientState(GL.GL_NORMAL_ARRAY)
+            GL.glVertexPointer(3, GL.GL_DOUBLE, 0, geom.positions)
+            GL.glNormalPointer(GL.GL_DOUBLE, 0, geom.normals)
+            for mat_index, calls in geom.runs:
+                self._set_material(GL, lighting.materials[names[mat_index]])
+                for mode, firsts, counts in calls:
+                    if len(firsts) == 1:
+                        GL.glDrawArrays(mode, int(firsts[0]), int(counts[0]))
+                    else:
+                        GL.glMultiDrawArrays(mode, firsts, counts, len(firsts))
+            GL.glDisableClientState(GL.GL_VERTEX_ARRAY)
+            GL.glDisableClientState(GL.GL_NORMAL_ARRAY)
+        GL.glFinish()
+        return np.array(np.asarray(self._buf)[::-1, :, :3], dtype=np.uint8)
+
+
+_RENDERERS: dict[tuple[int, int], GLRenderer] = {}
+
+
+def render_gl(scene, view: int = 0, lighting: Lighting | None = None) -> np.ndarray:
+    """`GLRenderer.render` with one cached renderer per (width, height): (H, W, 3) uint8."""
+    key = (int(scene.width), int(scene.height))
+    if key not in _RENDERERS:
+        _RENDERERS[key] = GLRenderer(*key)
+    return _RENDERERS[key].render(scene, view, lighting)

@@ -1,0 +1,87 @@
+"""Composing the renderer: rasterize a view once, then shade it as often as lighting changes.
+
+    geometry = prepare(scene, view)          # numpy, once: visibility, compact vertex set
+    colors   = shade(geometry, lighting)     # JAX, every iteration: (P, 3) fragment colors
+    image    = composite(colors, ...)        # (H, W, 3)
+
+Only vertices of visible triangles are lit. The framebuffer stores round(255 c).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .lighting import LightingKey, lighting_key, shade_vertices
+from .raster import Fragments, clip_coordinates, composite, interpolate, rasterize
+from .scene import Scene
+from .state import Lighting
+
+
+@dataclass(frozen=True, eq=False)
+class ViewGeometry:
+    """What one view's lighting needs, fixed while lighting is fitted.
+
+    frags: fragments with vertex ids into the compact vertex set of U visible vertices;
+    eye_positions, eye_normals (U, 3) float64; material (U,) int32; clip (U, 4) float64;
+    modelview (4, 4); flat_vertex (P,) compact provoking vertex per fragment, or None (smooth)."""
+
+    frags: Fragments
+    eye_positions: np.ndarray
+    eye_normals: np.ndarray
+    material: np.ndarray
+    clip: np.ndarray
+    modelview: np.ndarray
+    flat_vertex: np.ndarray | None
+    background: tuple[float, float, float]
+
+
+def prepare(scene: Scene, view: int = 0) -> ViewGeometry:
+    """Rasterize view `view` of `scene` once and keep only what its lighting reads."""
+    cam = scene.views[view].camera
+    mesh = scene.mesh
+    clip = clip_coordinates(cam.projection, cam.modelview, mesh.positions)
+    frags = rasterize(clip, mesh.triangles, scene.width, scene.height)
+    used, compact = np.unique(frags.vertex, return_inverse=True)
+    compact = compact.reshape(frags.vertex.shape).astype(np.int32)
+    flat = None
+    if scene.shade_model == "flat":
+        prov = mesh.triangles[frags.tri, mesh.provoking[frags.tri]]
+        flat = np.searchsorted(used, prov).astype(np.int32)
+    frags = Fragments(frags.width, frags.height, frags.pixel, frags.tri, compact, frags.bary,
+                      frags.ndc, frags.front)
+    mv = cam.modelview
+    normal_matrix = np.linalg.inv(mv[:3, :3]).T
+    eye = mesh.positions[used] @ mv[:3, :3].T + mv[:3, 3]
+    return ViewGeometry(frags, eye, mesh.normals[used] @ normal_matrix.T,
+                        mesh.material[used].astype(np.int32), clip[used], mv, flat,
+                        tuple(scene.background))
+
+
+def shade(geometry: ViewGeometry, lighting: Lighting, key: LightingKey | None = None,
+          dtype=jnp.float32) -> jax.Array:
+    """(P, 3) fragment colors of `geometry` under `lighting`, computed in `dtype`."""
+    key = lighting_key(lighting) if key is None else key
+    front, back = shade_vertices(key, lighting, jnp.asarray(geometry.eye_positions, dtype),
+                                 jnp.asarray(geometry.eye_normals, dtype),
+                                 jnp.asarray(geometry.material), geometry.modelview)
+    return interpolate(front, back, geometry.frags, flat_vertex=geometry.flat_vertex)
+
+
+def image(geometry: ViewGeometry, lighting: Lighting, key: LightingKey | None = None,
+          dtype=jnp.float32) -> jax.Array:
+    """(H, W, 3) float image in [0, 1], row 0 at the top."""
+    return composite(shade(geometry, lighting, key, dtype), geometry.frags, geometry.background)
+
+
+def render(scene: Scene, view: int = 0, dtype=jnp.float32) -> np.ndarray:
+    """(H, W, 3) float image of view `view`, as the model computes it."""
+    return np.asarray(image(prepare(scene, view), scene.lighting_for(view), dtype=dtype))
+
+
+def to_uint8(img) -> np.ndarray:
+    """The 8-bit framebuffer value round(255 c) of a float image in [0, 1]."""
+    return np.rint(np.clip(np.asarray(img, np.float64), 0, 1) * 255).astype(np.uint8)

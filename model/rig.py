@@ -1,0 +1,74 @@
+"""The thesis' light rig (seed, section 3.3.1): five positional lights placed around the eye.
+
+With `d` the unit vector from the scene center C toward the eye, D the eye distance and S the
+view scale::
+
+    L_k = C + (σx_k dx 1.05, σy_k dy 1.05, σz_k dz 0.85) D / S
+    σ = (+,+,+), (−,−,−), (−,+,+), (+,−,+), (+,+,−)   for GL_LIGHT0..4
+    atten = S^(−1/3) if S > 1 else 1/S
+    light 0: constant attenuation = atten; lights 1–4: constant = linear = atten
+
+All five share ambient, diffuse and specular. The thesis claims atten >= 1; the formula gives
+less than 1 for S > 1, and the project follows the formula. Positions are world-frame.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .state import Light, _f
+
+SIGNS = np.array([[1, 1, 1], [-1, -1, -1], [-1, 1, 1], [1, -1, 1], [1, 1, -1]], dtype=np.float32)
+
+
+def thesis_attenuation(view_scale: jax.Array) -> jax.Array:
+    """The thesis' rule: S^(−1/3) for S > 1, else 1/S (S > 0)."""
+    s = jnp.asarray(view_scale)
+    safe = jnp.maximum(s, 1e-30)
+    return jnp.where(s > 1.0, safe ** (-1.0 / 3.0), 1.0 / safe)
+
+
+class Rig(eqx.Module):
+    """Shared colors (4,), placement `factors` (3,) = (1.05, 1.05, 0.85), `view_scale` () and
+    `attenuation` (): None follows the thesis rule from `view_scale`."""
+
+    ambient: jax.Array
+    diffuse: jax.Array
+    specular: jax.Array
+    factors: jax.Array
+    view_scale: jax.Array
+    attenuation: jax.Array | None = None
+
+    @staticmethod
+    def make(ambient=(0.5, 0.5, 0.5, 1.0), diffuse=(0.8, 0.8, 0.8, 1.0),
+             specular=(0.3, 0.3, 0.3, 1.0), factors=(1.05, 1.05, 0.85), view_scale=1.0,
+             attenuation=None) -> "Rig":
+        return Rig(_f(ambient, (4,)), _f(diffuse, (4,)), _f(specular, (4,)), _f(factors, (3,)),
+                   _f(view_scale), None if attenuation is None else _f(attenuation))
+
+    def atten(self) -> jax.Array:
+        return thesis_attenuation(self.view_scale) if self.attenuation is None else self.attenuation
+
+    def lights(self, eye, center) -> tuple[Light, ...]:
+        """GL_LIGHT0..4 for a camera at `eye` looking at `center` (world coordinates)."""
+        eye = np.asarray(eye, np.float64)
+        center = np.asarray(center, np.float64)
+        dist = float(np.linalg.norm(eye - center))
+        d = (eye - center) / dist
+        atten = self.atten()
+        zero = jnp.zeros_like(atten)
+        out = []
+        for k, sigma in enumerate(SIGNS):
+            offset = jnp.asarray(sigma * d, atten.dtype) * self.factors * dist / self.view_scale
+            pos = jnp.concatenate([jnp.asarray(center, atten.dtype) + offset,
+                                   jnp.ones((1,), atten.dtype)])
+            base = Light.make(k, frame="world")
+            out.append(eqx.tree_at(
+                lambda l: (l.ambient, l.diffuse, l.specular, l.position,
+                           l.constant_attenuation, l.linear_attenuation),
+                base, (self.ambient, self.diffuse, self.specular, pos, atten,
+                       zero if k == 0 else atten)))
+        return tuple(out)
