@@ -12,7 +12,7 @@ from .camera import Camera, CameraError, frustum, look_at, ortho, perspective  #
 from .lighting import LightingKey, LightKey, generic_key, lighting_key, shade_vertices  # noqa: E402
 from .mesh import Mesh, MeshError  # noqa: E402
 from .raster import Fragments, barycentrics, composite, interpolate, rasterize  # noqa: E402
-from .render import ViewGeometry, image, prepare, render, shade, to_uint8  # noqa: E402
+from .render import ViewGeometry, image, prepare, render, shade, to_uint8, vertex_colors  # noqa: E402
 from .rig import Rig, thesis_attenuation  # noqa: E402
 from .scene import Scene, SceneError, View, load_scene, loads_scene  # noqa: E402
 from .state import Light, Lighting, LightModel, Material, StateError, astype, validate  # noqa: E402
@@ -23,5 +23,5 @@ __all__ = [
     "View", "ViewGeometry", "astype", "barycentrics", "composite", "frustum", "generic_key",
     "image", "interpolate", "lighting_key", "load_scene", "loads_scene", "look_at", "ortho",
     "perspective", "prepare", "rasterize", "render", "shade", "shade_vertices",
-    "thesis_attenuation", "to_uint8", "validate",
+    "thesis_attenuation", "to_uint8", "validate", "vertex_colors",
 ]

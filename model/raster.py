@@ -14,8 +14,7 @@ and a pixel center (u, v) in NDC,  b_k ∝ (c_{k+1} × c_{k+2}) · (u, v, 1),  �
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -23,10 +22,10 @@ import numpy as np
 SUBPIXEL = 256            # llvmpipe snaps window coordinates to 1/256 pixel
 GUARD = 1 << 18           # window coordinates kept within ±GUARD pixels (exact int64 edges)
 FRAGMENT_BUDGET = 1 << 22  # candidate fragments per vectorized batch
+DEPTH_MAX = (1 << 24) - 1  # a 24-bit depth buffer, as OSMesa gives: depths compare quantized
 
 
-@dataclass(frozen=True, eq=False)
-class Fragments:
+class Fragments(eqx.Module):
     """The visible fragments of one view.
 
     pixel (P,) int64 flat index into an (height, width) image, row 0 at the TOP; tri (P,) int32
@@ -34,8 +33,8 @@ class Fragments:
     barycentrics; ndc (P, 2) float64 pixel centers in NDC; front (T,) bool facing of each
     triangle (counter-clockwise in window space = front)."""
 
-    width: int
-    height: int
+    width: int = eqx.field(static=True)
+    height: int = eqx.field(static=True)
     pixel: np.ndarray
     tri: np.ndarray
     vertex: np.ndarray
@@ -51,7 +50,7 @@ class Fragments:
     def coverage(self) -> np.ndarray:
         """(height, width) bool: pixels covered by some triangle."""
         m = np.zeros(self.width * self.height, bool)
-        m[self.pixel] = True
+        m[np.asarray(self.pixel)] = True
         return m.reshape(self.height, self.width)
 
 
@@ -191,7 +190,7 @@ def rasterize(clip: np.ndarray, triangles: np.ndarray, width: int, height: int) 
     pix = np.concatenate(found_pix) if found_pix else np.zeros(0, np.int64)
     tri = np.concatenate(found_src) if found_src else np.zeros(0, np.int64)
     z = np.concatenate(found_z) if found_z else np.zeros(0)
-    order = np.lexsort((tri, z, pix))
+    order = np.lexsort((tri, np.rint((z + 1) / 2 * DEPTH_MAX), pix))
     pix, tri = pix[order], tri[order]
     first = np.ones(len(pix), bool)
     first[1:] = pix[1:] != pix[:-1]

@@ -9,8 +9,7 @@ Only vertices of visible triangles are lit. The framebuffer stores round(255 c).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -21,13 +20,13 @@ from .scene import Scene
 from .state import Lighting
 
 
-@dataclass(frozen=True, eq=False)
-class ViewGeometry:
+class ViewGeometry(eqx.Module):
     """What one view's lighting needs, fixed while lighting is fitted.
 
     frags: fragments with vertex ids into the compact vertex set of U visible vertices;
     eye_positions, eye_normals (U, 3) float64; material (U,) int32; clip (U, 4) float64;
-    modelview (4, 4); flat_vertex (P,) compact provoking vertex per fragment, or None (smooth)."""
+    modelview (4, 4); flat_vertex (P,) compact provoking vertex per fragment, or None (smooth).
+    A pytree (arrays are leaves), so it can be passed into jitted functions as data."""
 
     frags: Fragments
     eye_positions: np.ndarray
@@ -36,7 +35,7 @@ class ViewGeometry:
     clip: np.ndarray
     modelview: np.ndarray
     flat_vertex: np.ndarray | None
-    background: tuple[float, float, float]
+    background: tuple[float, float, float] = eqx.field(static=True)
 
 
 def prepare(scene: Scene, view: int = 0) -> ViewGeometry:
@@ -61,13 +60,19 @@ def prepare(scene: Scene, view: int = 0) -> ViewGeometry:
                         tuple(scene.background))
 
 
+def vertex_colors(geometry: ViewGeometry, lighting: Lighting, key: LightingKey | None = None,
+                  dtype=jnp.float32) -> tuple[jax.Array, jax.Array | None]:
+    """Clamped (U, 3) front and back (None unless two-sided) colors of the visible vertices."""
+    key = lighting_key(lighting) if key is None else key
+    return shade_vertices(key, lighting, jnp.asarray(geometry.eye_positions, dtype),
+                          jnp.asarray(geometry.eye_normals, dtype),
+                          jnp.asarray(geometry.material), geometry.modelview)
+
+
 def shade(geometry: ViewGeometry, lighting: Lighting, key: LightingKey | None = None,
           dtype=jnp.float32) -> jax.Array:
     """(P, 3) fragment colors of `geometry` under `lighting`, computed in `dtype`."""
-    key = lighting_key(lighting) if key is None else key
-    front, back = shade_vertices(key, lighting, jnp.asarray(geometry.eye_positions, dtype),
-                                 jnp.asarray(geometry.eye_normals, dtype),
-                                 jnp.asarray(geometry.material), geometry.modelview)
+    front, back = vertex_colors(geometry, lighting, key, dtype)
     return interpolate(front, back, geometry.frags, flat_vertex=geometry.flat_vertex)
 
 

@@ -42,14 +42,17 @@ class Scene:
 
     def lighting_for(self, view: int = 0) -> Lighting:
         """The lighting of view `view`, rig lights placed for its camera."""
-        return resolve_lighting(self.lighting, self.rig, self.views[view].camera)
+        cam = self.views[view].camera
+        return resolve_lighting(self.lighting, self.rig, cam.eye, cam.center)
 
 
-def resolve_lighting(lighting: Lighting, rig: Rig | None, camera: Camera) -> Lighting:
+def resolve_lighting(lighting: Lighting, rig: Rig | None, eye, center) -> Lighting:
+    """`lighting` with the rig's five lights, placed for a camera at `eye` looking at `center`,
+    as GL_LIGHT0..4 before its own lights (the rig may be None)."""
     if rig is None:
         return lighting
-    return Lighting(rig.lights(camera.eye, camera.center) + tuple(lighting.lights),
-                    lighting.materials, lighting.light_model)
+    return Lighting(rig.lights(eye, center) + tuple(lighting.lights), lighting.materials,
+                    lighting.light_model)
 
 
 # ----------------------------------------------------------------------------- reading
@@ -79,7 +82,7 @@ SCHEMA = {
 }
 SCHEMA["view"].update(SCHEMA["camera"])
 TOP = ("viewport", "camera", "light_model", "render", "lights", "materials", "rig", "objects",
-       "views")
+       "views", "fit")  # [fit]: provenance and uncertainties a fit writes; rendering ignores it
 
 
 def _read(table, kind: str, where: str) -> dict:

@@ -1,0 +1,256 @@
+"""Fitting free light and material constants to target images with optimistix.
+
+    problem = setup(scene, free=["materials.*.diffuse"], targets=[image])   # once
+    result  = solve(problem, solver="lm")                                   # compile + run
+
+`setup` rasterizes every view once and reduces the targets to per-triangle statistics (for the
+quadratic loss); `solve` jits one optimistix least-squares solve over the unconstrained vector
+`u` of calib.params, compiling and running apart so both times are reported.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optimistix as optx
+
+from model.lighting import lighting_key
+from model.render import prepare
+from model.scene import Scene, resolve_lighting
+
+from .io import read_image
+from .params import Params, State, field_of, make_state, select
+from .residual import LOSSES, ViewData, full_rows, prepare_view, reduced_rows
+
+SOLVERS = {
+    "lm": lambda rtol, atol: optx.LevenbergMarquardt(rtol=rtol, atol=atol),
+    "gn": lambda rtol, atol: optx.GaussNewton(rtol=rtol, atol=atol),
+    "dogleg": lambda rtol, atol: optx.Dogleg(rtol=rtol, atol=atol),
+    "bfgs": lambda rtol, atol: optx.BFGS(rtol=rtol, atol=atol),
+}
+SATURATED_WARN, SATURATED_ERROR = 0.5, 0.98
+
+
+class FitError(ValueError):
+    """Fitting cannot start: bad targets or masks, or nothing to fit."""
+
+
+class FitWarning(UserWarning):
+    """Fitting goes on, but the result deserves a look (e.g. many saturated pixels)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A prepared fit. views: per-view data (pytrees); targets/counted: (H, W, 3) / (H, W) per
+    view, kept on the host for image errors; prior: (values (n,), √weights (n,)) or None."""
+
+    scene: Scene
+    params: Params
+    views: tuple[ViewData, ...]
+    targets: tuple[np.ndarray, ...]
+    counted: tuple[np.ndarray, ...]
+    loss: str
+    reduce: bool
+    dtype: object
+    prior: tuple[np.ndarray, np.ndarray] | None = None
+
+    @property
+    def n_values(self) -> int:
+        return sum(v.n_values for v in self.views)
+
+    def rows(self, values: jax.Array, views) -> jax.Array:
+        """The residual vector for physical `values` (n,)."""
+        state = self.params.state(values)
+        parts = [reduced_rows(v, state, self.dtype) if self.reduce else
+                 full_rows(v, state, self.dtype, self.loss) for v in views]
+        if self.prior is not None:
+            mean, sw = self.prior
+            parts.append(jnp.asarray(sw, self.dtype) * (values - jnp.asarray(mean, self.dtype)))
+        return jnp.concatenate(parts)
+
+    def residual(self, values) -> jax.Array:
+        """rows() with this problem's own view data (for diagnostics outside the solver)."""
+        return self.rows(jnp.asarray(values, self.dtype), self.views)
+
+    def cost(self, values) -> float:
+        """Σ r² of the full quadratic cost (reduction constants added back)."""
+        r = np.asarray(self.residual(values))
+        return float(r @ r + (sum(v.const for v in self.views) if self.reduce else 0.0))
+
+
+def _generic(params: Params, state: State) -> frozenset:
+    """(light index, flag) pairs that free parameters keep general in the state key."""
+    n_rig = 5 if state.rig is not None else 0
+    all_lights = range(n_rig + len(state.lighting.lights))
+    flags = set()
+    for g in params.groups:
+        for p in g.paths:
+            f = field_of(p)
+            if p.startswith("lights["):
+                i = int(p[7:p.index("]")])
+                if f.startswith("spot_"):
+                    flags.add((i, "spot"))
+                elif f.endswith("_attenuation"):
+                    flags.add((i, "attenuated"))
+                elif f == "specular":
+                    flags.add((i, "specular"))
+            elif p.startswith("rig."):
+                flag = {"specular": "specular", "view_scale": "attenuated",
+                        "attenuation": "attenuated"}.get(f)
+                flags.update((i, flag) for i in range(n_rig) if flag)
+            elif p.startswith("materials.") and f in ("specular", "shininess"):
+                flags.update((i, "specular") for i in all_lights)
+    return frozenset(flags)
+
+
+def _load_targets(scene: Scene, targets) -> list[np.ndarray]:
+    out = []
+    for i, view in enumerate(scene.views):
+        t = targets[i] if targets is not None and i < len(targets) else view.target
+        where = f"views[{i}].target" if len(scene.views) > 1 else "target"
+        if t is None:
+            raise FitError(f"{scene.path or 'scene'}: {where}: no target image; give --target "
+                           "IMG.png or a [[views]] target")
+        if isinstance(t, np.ndarray):
+            t = np.asarray(t, np.float64)
+            if t.shape != (scene.height, scene.width, 3):
+                raise FitError(f"{where}: array of shape {t.shape}; expected "
+                               f"({scene.height}, {scene.width}, 3)")
+            if not np.all(np.isfinite(t)):
+                raise FitError(f"{where}: holds non-finite values (NaN or inf)")
+        else:
+            try:
+                t = read_image(t, scene.width, scene.height, "target")
+            except ValueError as e:
+                raise FitError(str(e)) from None
+        out.append(t)
+    return out
+
+
+def _load_mask(scene: Scene, i: int, masks) -> np.ndarray | None:
+    m = masks[i] if masks is not None and i < len(masks) else scene.views[i].mask
+    if m is None:
+        return None
+    if not isinstance(m, np.ndarray):
+        try:
+            m = read_image(m, scene.width, scene.height, "mask").max(axis=-1)
+        except ValueError as e:
+            raise FitError(str(e)) from None
+    m = np.asarray(m) > 0
+    if not m.any():
+        raise FitError(f"views[{i}].mask: the mask counts no pixel (every value is zero)")
+    return m
+
+
+def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, masks=None,
+          loss: str = "rgb", reduce: bool | None = None, dtype=jnp.float64,
+          prior: State | None = None, prior_weight: float = 1e-2) -> Problem:
+    """Prepare a fit of the paths matching `free` (and `tie`) of `scene` to its targets.
+
+    targets/masks: per view, arrays or image paths (default: the views' target/mask files).
+    reduce: the per-triangle reduction (default: on for loss "rgb", impossible otherwise).
+    prior: a State whose values the fit is pulled toward with weight `prior_weight` (per
+    component, in the units of the residual), to fix a gauge the images cannot fix."""
+    if loss not in LOSSES:
+        raise FitError(f"loss {loss!r}; valid: {', '.join(LOSSES)}")
+    reduce = (loss == "rgb") if reduce is None else reduce
+    if reduce and loss != "rgb":
+        raise FitError(f"the per-triangle reduction is exact only for the quadratic loss 'rgb', "
+                       f"not {loss!r}")
+    state = make_state(scene)
+    params = select(state, list(free), list(tie))
+    generic = _generic(params, state)
+    target_images = _load_targets(scene, targets)
+    views, counted = [], []
+    for i, view in enumerate(scene.views):
+        geometry = prepare(scene, i)
+        cam = view.camera
+        key = lighting_key(resolve_lighting(state.lighting, state.rig, cam.eye, cam.center), generic)
+        mask = _load_mask(scene, i, masks)
+        data = prepare_view(geometry, cam, key, target_images[i], mask, view.weight)
+        if len(data.sel) == 0:
+            raise FitError(f"views[{i}]: no counted pixel shows the scene (mask and geometry "
+                           "do not overlap)")
+        y = data.target
+        saturated = float(np.mean((y >= 254.5 / 255) | (y <= 0.5 / 255)))
+        if saturated >= SATURATED_ERROR:
+            raise FitError(f"views[{i}]: {saturated:.1%} of the target's channels on the scene "
+                           "are saturated (0 or 255): clamped colors carry no information")
+        if saturated >= SATURATED_WARN:
+            warnings.warn(f"views[{i}]: {saturated:.1%} of the target's channels are saturated; "
+                          "those pixels constrain little", FitWarning, stacklevel=2)
+        views.append(data)
+        counted.append(np.ones(target_images[i].shape[:2], bool) if mask is None else mask)
+    prior_pair = None
+    if prior is not None:
+        mean = Params(prior, params.groups).start_values()
+        prior_pair = (mean, np.full(len(mean), np.sqrt(prior_weight)))
+    return Problem(scene, params, tuple(views), tuple(target_images), tuple(counted), loss,
+                   reduce, dtype, prior_pair)
+
+
+@dataclass
+class FitResult:
+    """values (n,) physical fitted values, in `problem.params` order; state: the fitted State."""
+
+    problem: Problem
+    values: np.ndarray
+    state: State
+    status: str
+    success: bool
+    steps: int
+    compile_s: float
+    run_s: float
+    cost: float
+    start_cost: float
+    solver: str
+    history: list = field(default_factory=list)
+
+
+def solve(problem: Problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-8,
+          atol: float = 1e-10, start=None, progress=None) -> FitResult:
+    """Run the fit. `start`: physical start values (default: the scene's); `progress`: a
+    callable receiving the cost at every residual evaluation (e.g. to update a progress bar)."""
+    if solver not in SOLVERS:
+        raise FitError(f"solver {solver!r}; valid: {', '.join(SOLVERS)}")
+    params, dtype = problem.params, problem.dtype
+    u0 = params.u_of(params.start_values() if start is None else np.asarray(start, np.float64))
+    u0 = jnp.asarray(u0, dtype)
+    history = []
+
+    def fn(u, views):
+        r = problem.rows(params.values(u), views)
+        if progress is not None:
+            jax.debug.callback(lambda c: (history.append(float(c)), progress(float(c))),
+                               jnp.sum(r * r))
+        return r
+
+    opt = SOLVERS[solver](rtol, atol)
+    run = jax.jit(lambda u, views: optx.least_squares(fn, opt, u, args=views, max_steps=max_steps,
+                                                      throw=False))
+    t0 = time.perf_counter()
+    compiled = run.lower(u0, problem.views).compile()
+    t1 = time.perf_counter()
+    sol = compiled(u0, problem.views)
+    jax.block_until_ready(sol.value)
+    t2 = time.perf_counter()
+    values = np.asarray(params.values(sol.value))
+    ok = sol.result == optx.RESULTS.successful
+    status = "successful" if bool(ok) else _result_name(sol.result)
+    return FitResult(problem, values, params.state(jnp.asarray(values, dtype)), status, bool(ok),
+                     int(sol.stats["num_steps"]), t1 - t0, t2 - t1, problem.cost(values),
+                     problem.cost(params.values(u0)), solver, history)
+
+
+def _result_name(result) -> str:
+    for name in ("max_steps_reached", "nonlinear_divergence", "singular",
+                 "nonlinear_max_steps_reached"):
+        if hasattr(optx.RESULTS, name) and result == getattr(optx.RESULTS, name):
+            return name
+    return "failed"

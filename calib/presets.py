@@ -1,0 +1,193 @@
+"""The thesis' materials, light rig and light model as data, and the one table of GL fields.
+
+The presets live in `model/presets.toml` (seed, section 3.3, exactly as its C code sets them);
+nothing here repeats a number. Scene files name them (`[materials.steel] preset = "steel"`,
+`[rig] preset = "thesis"`, `[light_model] preset = "thesis"`); code loads them by name:
+
+    material_preset("masonry")    -> Material
+    rig_preset("thesis")          -> Rig
+    light_model_preset("thesis")  -> LightModel
+    preset_names("materials")     -> ("masonry", "concrete", "aluminum", "wood", "steel")
+
+`FIELDS` lists, per kind of state ("material", "light", "light_model", "rig"), every constant in
+GL's order with its components and its glMaterial/glLight/glLightModel name. Every export
+format (calib/export.py) is generated from it, and `values`/`from_values` turn model objects
+into plain tables and back. Numbers are float32 throughout; `f32_repr` is the shortest decimal
+that reads back as the same float32, so a written table reproduces its values bit for bit.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from model.rig import Rig
+from model.scene import PRESETS_FILE
+from model.state import Light, LightModel, Material
+
+
+@dataclass(frozen=True)
+class Field:
+    """One GL constant: `name` as in the scene file; `components` "rgba", "xyzw", "xyz" (a
+    vector), "" (a float scalar), "bool" or "str"; `gl` the pname the C header passes."""
+
+    name: str
+    components: str
+    gl: str | None = None
+
+    @property
+    def numeric(self) -> bool:
+        return self.components not in ("bool", "str")
+
+    @property
+    def size(self) -> int:
+        """Number of floats (1 for a scalar, 0 for bool/str)."""
+        return len(self.components) or int(self.numeric)
+
+    def columns(self) -> list[str]:
+        """Flat column names: `diffuse_r` .. `diffuse_a`, or the name for a scalar."""
+        if len(self.components) > 1 and self.numeric:
+            return [f"{self.name}_{c}" for c in self.components]
+        return [self.name]
+
+
+_COLORS = tuple(Field(k, "rgba", f"GL_{k.upper()}") for k in ("ambient", "diffuse", "specular"))
+_SCALARS = ("spot_exponent", "spot_cutoff", "constant_attenuation", "linear_attenuation",
+            "quadratic_attenuation")
+FIELDS: dict[str, tuple[Field, ...]] = {
+    "material": _COLORS + (Field("emission", "rgba", "GL_EMISSION"),
+                           Field("shininess", "", "GL_SHININESS")),
+    "light": (Field("enabled", "bool"), Field("frame", "str")) + _COLORS + (
+        Field("position", "xyzw", "GL_POSITION"),
+        Field("spot_direction", "xyz", "GL_SPOT_DIRECTION"))
+        + tuple(Field(k, "", f"GL_{k.upper()}") for k in _SCALARS),
+    "light_model": (Field("ambient", "rgba", "GL_LIGHT_MODEL_AMBIENT"),
+                    Field("local_viewer", "bool", "GL_LIGHT_MODEL_LOCAL_VIEWER"),
+                    Field("two_side", "bool", "GL_LIGHT_MODEL_TWO_SIDE")),
+    "rig": _COLORS + (Field("factors", "xyz"), Field("view_scale", ""),
+                      Field("attenuation", "")),
+}
+_MAKERS = {"material": Material.make, "light_model": LightModel.make, "rig": Rig.make}
+
+
+class PresetError(KeyError):
+    """An unknown preset name or kind; the message lists the valid ones."""
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+def f32_repr(x) -> str:
+    """The shortest decimal that reads back (as C, TOML, JSON or CSV) as the float32 of `x`:
+    `f32_repr(0.614) == "0.614"`, always with a '.' or an exponent ("1.0", "1e-07")."""
+    s = str(np.float32(x))
+    return s if any(c in s for c in ".en") else s + ".0"
+
+
+def f32_float(x) -> float:
+    """`x` as float32, returned as the Python float of its shortest decimal (0.614, not
+    0.6140000224113464), so JSON and TOML writers print the short form."""
+    return float(f32_repr(x))
+
+
+def values(obj, kind: str) -> dict:
+    """A model object (Material, Light, LightModel, Rig) as a plain dict of FIELDS[kind]:
+    floats for scalars, lists of floats for vectors, bools and strings as they are; a field
+    that is None (a rig following the thesis attenuation rule) is left out. A material's
+    back material is added under "back"."""
+    out = {}
+    for f in FIELDS[kind]:
+        v = getattr(obj, f.name)
+        if v is None:
+            continue
+        if not f.numeric:
+            out[f.name] = bool(v) if f.components == "bool" else str(v)
+        elif f.components:
+            out[f.name] = [f32_float(c) for c in np.asarray(v, np.float32).reshape(-1)]
+        else:
+            out[f.name] = f32_float(np.asarray(v, np.float32).reshape(()))
+    if kind == "material" and obj.back is not None:
+        out["back"] = values(obj.back, "material")
+    return out
+
+
+def as_float32(d: dict, kind: str) -> dict:
+    """`d` (as `values` writes it, or read from a file) with numeric fields as float32
+    (np.ndarray of the field's size, or np.float32 for scalars); "back" recursively."""
+    out = dict(d)
+    for f in FIELDS[kind]:
+        if f.numeric and f.name in out:
+            a = np.asarray(out[f.name], np.float32)
+            if a.shape != ((f.size,) if f.components else ()):
+                raise ValueError(f"{f.name} = {out[f.name]!r}: expected "
+                                 f"{f.size if f.components else 'one'} number(s)")
+            out[f.name] = a if f.components else np.float32(a)
+    if kind == "material" and "back" in out:
+        out["back"] = as_float32(out["back"], "material")
+    return out
+
+
+def from_values(d: dict, kind: str, index: int = 0):
+    """The model object of a `values` dict (Material with its back, Light number `index`,
+    LightModel or Rig); keys it lacks take OpenGL's (or the rig's) defaults."""
+    known = {f.name for f in FIELDS[kind]}
+    kw = {k: v if isinstance(v, (bool, str)) else np.asarray(v, np.float32)
+          for k, v in d.items() if k in known}
+    if kind == "light":
+        return Light.make(index, **kw)
+    if kind == "material" and "back" in d:
+        kw["back"] = from_values(d["back"], "material")
+    return _MAKERS[kind](**kw)
+
+
+def materials_from_table(table: dict) -> dict[str, Material]:
+    """The materials of an exported table (export.load_table) or of a preset table, by name:
+    an exported set of fitted materials is a preset table of its own."""
+    return {name: from_values(d, "material") for name, d in table["materials"].items()}
+
+
+# ------------------------------------------------------------------------------- the presets
+_GROUPS = {"materials": "material", "rigs": "rig", "light_models": "light_model"}
+
+
+@lru_cache(maxsize=1)
+def _table() -> dict:
+    with open(PRESETS_FILE, "rb") as f:
+        return tomllib.load(f)
+
+
+def preset_names(kind: str = "materials") -> tuple[str, ...]:
+    """Names of the shipped presets of `kind`: "materials", "rigs" or "light_models"."""
+    if kind not in _GROUPS:
+        raise PresetError(f"unknown preset kind {kind!r}; valid kinds: {', '.join(_GROUPS)}")
+    return tuple(_table().get(kind, {}))
+
+
+def preset_values(kind: str, name: str) -> dict:
+    """The raw table of preset `name` of `kind` (as model/presets.toml writes it)."""
+    table = _table().get(kind, {}) if kind in _GROUPS else None
+    if table is None:
+        raise PresetError(f"unknown preset kind {kind!r}; valid kinds: {', '.join(_GROUPS)}")
+    if name not in table:
+        raise PresetError(f"unknown {kind[:-1].replace('_', ' ')} preset {name!r}; valid "
+                          f"presets: {', '.join(table)} (from {PRESETS_FILE})")
+    return dict(table[name])
+
+
+def material_preset(name: str) -> Material:
+    """The thesis material `name` (masonry, concrete, aluminum, wood, steel), seed 3.3.3;
+    emission keeps OpenGL's default (0, 0, 0, 1), which the thesis never sets."""
+    return from_values(preset_values("materials", name), "material")
+
+
+def rig_preset(name: str = "thesis") -> Rig:
+    """The light rig `name` (seed 3.3.1): shared colors, placement factors, view scale."""
+    return from_values(preset_values("rigs", name), "rig")
+
+
+def light_model_preset(name: str = "thesis") -> LightModel:
+    """The light model `name` (seed 3.3.2): global ambient, local viewer, two-sided."""
+    return from_values(preset_values("light_models", name), "light_model")

@@ -1,0 +1,146 @@
+"""Image residuals of a fit: masks, weights, losses, and the exact per-triangle reduction.
+
+Counted pixels are a view's mask (all pixels without one), each with weight w = the view's
+weight. Pixels no triangle covers show the background whatever the lighting: they enter the
+cost as a constant only.
+
+Reduction (DESIGN.md). A Gouraud pixel p of triangle t is Σ_k β_pk c_tk over the triangle's
+three clamped corner colors, so per channel
+
+    Σ_p w_p (β_p·c − y_p)² = cᵀ G c − 2 cᵀ b + Σ w y²,   G = Σ w β βᵀ (3×3),  b = Σ w β y.
+
+With G = Q Λ Qᵀ the rows r = Λ^½ Qᵀ c − Λ^-½ Qᵀ b (three per channel) have ‖r‖² equal to that
+cost minus a constant, so the reduced residual has the same minimizer and the same JᵀJ as the
+full one, at a length that does not grow with the image. A flat triangle reduces to one row per
+channel, √W (c − ȳ). Non-quadratic losses (ΔE00, robust) keep the full residual.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+
+from model.lighting import LightingKey
+from model.raster import interpolate
+from model.render import ViewGeometry, vertex_colors
+from model.scene import resolve_lighting
+from model.state import Lighting
+
+from .color import delta_e_2000_srgb
+
+LOSSES = ("rgb", "lab", "robust")
+
+
+class ViewData(eqx.Module):
+    """One view prepared for fitting; every array is computed once, before iterating. A pytree:
+    its arrays are passed to the jitted solve as data, not baked in as constants.
+
+    sel (Q,) indices of counted fragments; target (Q, 3); sqrt_w (Q,);
+    reduced: A (K, 3, 3) [row, corner], d (K, 3, 3) [row, channel], corner (K, 3) vertex ids,
+    front (K,) bool — or for flat shading A (K, 1, 1) = √W, corner (K, 1) provoking vertex;
+    const: the cost of counted pixels the reduced rows leave out (uncovered ones included);
+    n_values: counted pixel channels (the number of observations)."""
+
+    geometry: ViewGeometry
+    eye: tuple = eqx.field(static=True)
+    center: tuple = eqx.field(static=True)
+    key: LightingKey = eqx.field(static=True)
+    sel: np.ndarray
+    target: np.ndarray
+    sqrt_w: np.ndarray
+    A: np.ndarray
+    d: np.ndarray
+    corner: np.ndarray
+    front: np.ndarray
+    const: float = eqx.field(static=True)
+    n_values: int = eqx.field(static=True)
+
+
+def prepare_view(geometry: ViewGeometry, camera, key: LightingKey, target: np.ndarray,
+                 mask: np.ndarray | None, weight: float = 1.0) -> ViewData:
+    """Sufficient statistics of `target` (H, W, 3) over the counted pixels of one view."""
+    frags = geometry.frags
+    H, W = frags.height, frags.width
+    counted = np.ones((H, W), bool) if mask is None else np.asarray(mask, bool)
+    flat_counted = counted.reshape(-1)
+    sel = np.flatnonzero(flat_counted[frags.pixel])
+    y = target.reshape(-1, 3)[frags.pixel[sel]]
+    w = np.full(len(sel), float(weight))
+    covered = np.zeros(H * W, bool)
+    covered[frags.pixel] = True
+    bg = np.asarray(geometry.background, np.float64)
+    uncovered = flat_counted & ~covered
+    const = weight * float(np.sum((target.reshape(-1, 3)[uncovered] - bg) ** 2))
+    tri = frags.tri[sel]
+    slots, inv = np.unique(tri, return_inverse=True)
+    K = len(slots)
+    if geometry.flat_vertex is not None:
+        Wt = np.bincount(inv, w, K)
+        ybar = np.stack([np.bincount(inv, w * y[:, c], K) for c in range(3)], 1) / Wt[:, None]
+        A = np.sqrt(Wt)[:, None, None]
+        d = (np.sqrt(Wt)[:, None] * ybar)[:, None, :]
+        corner = geometry.flat_vertex[_first_index(tri, slots, sel)][:, None]
+    else:
+        beta = frags.bary[sel]
+        G = np.zeros((K, 3, 3))
+        np.add.at(G, inv, w[:, None, None] * beta[:, :, None] * beta[:, None, :])
+        b = np.zeros((K, 3, 3))
+        np.add.at(b, inv, w[:, None, None] * beta[:, :, None] * y[:, None, :])
+        lam, Q = np.linalg.eigh(G)
+        keep = lam > 1e-12 * np.maximum(lam.max(axis=1, keepdims=True), 1e-300)
+        root = np.where(keep, np.sqrt(np.where(keep, lam, 1.0)), 0.0)
+        inv_root = np.where(keep, 1.0 / np.where(keep, root, 1.0), 0.0)
+        A = root[:, :, None] * np.transpose(Q, (0, 2, 1))
+        d = inv_root[:, :, None] * np.einsum("kji,kjc->kic", Q, b)
+        corner = frags.vertex[_first_index(tri, slots, sel)]
+    const += float(np.sum(w[:, None] * y ** 2) - np.sum(d ** 2))
+    front = frags.front[slots]
+    return ViewData(geometry, tuple(camera.eye), tuple(camera.center), key, sel, y, np.sqrt(w),
+                    A, d, corner, front, const, int(counted.sum()) * 3)
+
+
+def _first_index(tri_sel: np.ndarray, slots: np.ndarray, sel: np.ndarray) -> np.ndarray:
+    """Fragment index of the first counted fragment of each triangle slot."""
+    order = np.argsort(tri_sel, kind="stable")
+    pos = np.searchsorted(tri_sel[order], slots)
+    return sel[order[pos]]
+
+
+def view_lighting(view: ViewData, state) -> Lighting:
+    """The lighting of this view: the rig's lights placed for its camera, then the others."""
+    return resolve_lighting(state.lighting, state.rig, view.eye, view.center)
+
+
+def predict(view: ViewData, state, dtype) -> jnp.ndarray:
+    """(Q, 3) predicted colors of the counted fragments."""
+    front, back = vertex_colors(view.geometry, view_lighting(view, state), view.key, dtype)
+    return interpolate(front, back, view.geometry.frags,
+                       flat_vertex=view.geometry.flat_vertex)[jnp.asarray(view.sel)]
+
+
+def reduced_rows(view: ViewData, state, dtype) -> jnp.ndarray:
+    """The reduced residual of one view: (K·rows·3,), same minimizer and JᵀJ as the full."""
+    front, back = vertex_colors(view.geometry, view_lighting(view, state), view.key, dtype)
+    corner = jnp.asarray(view.corner)
+    c = front[corner]
+    if back is not None:
+        c = jnp.where(jnp.asarray(view.front)[:, None, None], c, back[corner])
+    r = jnp.einsum("kjc,kcn->kjn", jnp.asarray(view.A, dtype), c) - jnp.asarray(view.d, dtype)
+    return r.reshape(-1)
+
+
+def full_rows(view: ViewData, state, dtype, loss: str = "rgb", scale: float = 2.0 / 255) -> jnp.ndarray:
+    """The per-pixel residual of one view under `loss`:
+    rgb: √w (ĉ − y) per channel; lab: √w ΔE00(ĉ, y) per pixel; robust: Huber with `scale`."""
+    pred = predict(view, state, dtype)
+    y = jnp.asarray(view.target, dtype)
+    sw = jnp.asarray(view.sqrt_w, dtype)
+    if loss == "lab":
+        return sw * delta_e_2000_srgb(pred, y)
+    r = sw[:, None] * (pred - y)
+    if loss == "robust":
+        a = jnp.abs(r)
+        big = jnp.sign(r) * jnp.sqrt(scale * (2 * jnp.where(a > scale, a, scale) - scale))
+        r = jnp.where(a <= scale, r, big)
+    return r.reshape(-1)
