@@ -14,19 +14,47 @@ GL's order with its components and its glMaterial/glLight/glLightModel name. Eve
 format (calib/export.py) is generated from it, and `values`/`from_values` turn model objects
 into plain tables and back. Numbers are float32 throughout; `f32_repr` is the shortest decimal
 that reads back as the same float32, so a written table reproduces its values bit for bit.
+
+Preset tables in and out: `build_table(scene_path, view)` is the parameter table of a scene file
+(any scene: a set of preset materials, or a fit), a plain dict that calib/export.py writes;
+`load_table(path)` reads a TOML or JSON one back and `materials_from_table` turns it into
+Materials again. The document, `schema = 1`:
+
+    source      the exported scene file, its sha256, the view, toolkit version, date, shade model
+    fit         only for a fitted scene (its `[fit]` table): the input scene, the targets with
+                their sha256, toolkit, date, solver status, steps, loss, image_errors
+    light_model ambient, local_viewer, two_side
+    materials   NAME -> ambient, diffuse, specular, emission (RGBA), shininess, optional back
+    rig         only with a rig: its colors, factors, view_scale and effective attenuation
+    lights      GL_LIGHT0.. as `scene.lighting_for(view)` places them: index, path ("rig" for
+                the rig's lights, else `lights[N]`, N the GL index), then every glLight field
+    parameters  only for a fit: parameter path -> value, stderr, ci_low, ci_high, identified
+                (lists, a scalar a list of one), as the fit wrote them
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
+import time
 import tomllib
 from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
 from model.rig import Rig
-from model.scene import PRESETS_FILE
+from model.scene import PRESETS_FILE, load_scene
 from model.state import Light, LightModel, Material
+
+from . import __version__
+
+SCHEMA = 1
+SUPPORTED_SCHEMAS = (1,)       # versions of the table document that load_table reads
+FIT_SCHEMAS = (1,)             # versions of a fitted scene's [fit] table
+UNCERTAINTY = ("value", "stderr", "ci_low", "ci_high", "identified")
 
 
 @dataclass(frozen=True)
@@ -71,6 +99,10 @@ FIELDS: dict[str, tuple[Field, ...]] = {
                       Field("attenuation", "")),
 }
 _MAKERS = {"material": Material.make, "light_model": LightModel.make, "rig": Rig.make}
+
+
+class TableError(ValueError):
+    """A fitted scene or parameter table that cannot be read; the message names the file."""
 
 
 class PresetError(KeyError):
@@ -191,3 +223,92 @@ def rig_preset(name: str = "thesis") -> Rig:
 def light_model_preset(name: str = "thesis") -> LightModel:
     """The light model `name` (seed 3.3.2): global ambient, local viewer, two-sided."""
     return from_values(preset_values("light_models", name), "light_model")
+
+
+# ------------------------------------------------------- the parameter table of a scene file
+def _schema_error(path, where: str, got, supported) -> TableError:
+    return TableError(f"{path}: {where}schema = {got!r} is not a supported version; supported "
+                      f"versions: {', '.join(map(str, supported))}")
+
+
+def read_fit(path) -> dict | None:
+    """The validated `[fit]` table of a fitted scene file, or None. Parameter entries have every
+    field as a list (a scalar parameter is a list of one)."""
+    path = Path(path)
+    with open(path, "rb") as f:
+        fit = tomllib.load(f).get("fit")
+    if fit is None:
+        return None
+    if not isinstance(fit, dict):
+        raise TableError(f"{path}: [fit] must be a table")
+    if fit.get("schema") not in FIT_SCHEMAS or isinstance(fit.get("schema"), bool):
+        raise _schema_error(path, "[fit].", fit.get("schema"), FIT_SCHEMAS)
+    params = {}
+    for name, entry in fit.get("parameters", {}).items():
+        bad = set(entry) - set(UNCERTAINTY) if isinstance(entry, dict) else {"(not a table)"}
+        if bad or "value" not in entry:
+            raise TableError(f"{path}: [fit.parameters.{name!r}] needs 'value' and may have "
+                             f"{', '.join(UNCERTAINTY[1:])}; got {sorted(bad) or 'no value'}")
+        params[name] = {k: v if isinstance(v, list) else [v] for k, v in entry.items()}
+    return {**{k: v for k, v in fit.items() if k != "parameters"}, "parameters": params}
+
+
+def _now() -> str:
+    t = float(os.environ.get("SOURCE_DATE_EPOCH", time.time()))
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t))
+
+
+def build_table(scene_path, view: int = 0) -> dict:
+    """The schema-1 document of scene file `scene_path`, lights placed for view `view`."""
+    path = Path(scene_path)
+    scene = load_scene(path)
+    if not 0 <= view < len(scene.views):
+        raise TableError(f"--view {view}: {path} has {len(scene.views)} view(s), valid: "
+                         f"0..{len(scene.views) - 1}")
+    fit = read_fit(path)
+    lighting = scene.lighting_for(view)
+    first = 5 if scene.rig is not None else 0
+    table = {"schema": SCHEMA,
+             "source": {"scene": str(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+                        "view": view, "toolkit": __version__, "exported": _now(),
+                        "shade_model": scene.shade_model}}
+    if fit is not None:
+        table["fit"] = {k: v for k, v in fit.items() if k != "parameters"}
+    table["light_model"] = values(lighting.light_model, "light_model")
+    table["materials"] = {n: values(m, "material") for n, m in lighting.materials.items()}
+    if scene.rig is not None:
+        table["rig"] = values(scene.rig, "rig")
+        table["rig"].setdefault("attenuation", f32_float(scene.rig.atten()))
+    table["lights"] = [{"index": i, "path": "rig" if i < first else f"lights[{i}]",
+                        **values(light, "light")} for i, light in enumerate(lighting.lights)]
+    if fit is not None and fit["parameters"]:
+        table["parameters"] = fit["parameters"]
+    return table
+
+
+def load_table(path, fmt: str | None = None) -> dict:
+    """Read a table written by `export` as "toml" or "json" (by suffix unless `fmt` is given).
+    Material, light, light model and rig numbers come back as float32 (arrays or scalars)."""
+    path = Path(path)
+    fmt = fmt or path.suffix.lstrip(".").lower()
+    if fmt not in ("toml", "json"):
+        raise TableError(f"{path}: load_table reads 'toml' or 'json' tables, not {fmt!r}")
+    try:
+        doc = tomllib.loads(path.read_text()) if fmt == "toml" else json.loads(path.read_text())
+    except OSError as e:
+        raise TableError(f"{path}: cannot read the table ({e.strerror})") from None
+    except ValueError as e:
+        raise TableError(f"{path}: not valid {fmt.upper()}: {e}") from None
+    if not isinstance(doc, dict) or doc.get("schema") not in SUPPORTED_SCHEMAS \
+            or isinstance(doc.get("schema"), bool):
+        raise _schema_error(path, "", doc.get("schema") if isinstance(doc, dict) else None,
+                            SUPPORTED_SCHEMAS)
+    try:
+        doc["light_model"] = as_float32(doc["light_model"], "light_model")
+        doc["materials"] = {n: as_float32(m, "material") for n, m in doc["materials"].items()}
+        doc["lights"] = [as_float32(light, "light") for light in doc["lights"]]
+        if "rig" in doc:
+            doc["rig"] = as_float32(doc["rig"], "rig")
+    except (KeyError, ValueError) as e:
+        raise TableError(f"{path}: malformed table: {e}") from None
+    return doc

@@ -67,7 +67,7 @@ def merge(meshes: list[Mesh], names: tuple[str, ...]) -> Mesh:
 # ---------------------------------------------------------------------------------------------
 # Vertex normals (seed section 2.4.2, Figure 2.2), building meshes from polygons, OBJ files.
 
-_PAIR_CHUNK = 1 << 22       # (corner, incident normal) pairs handled at once by _corner_normals
+_PAIR_CHUNK = 1 << 20       # (corner, incident normal) pairs handled at once by _corner_normals
 
 
 def _flatten(faces) -> tuple[np.ndarray, np.ndarray]:

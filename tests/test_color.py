@@ -8,7 +8,7 @@ import colour  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-from hypothesis import given, settings  # noqa: E402
+from hypothesis import assume, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from hypothesis.extra.numpy import arrays  # noqa: E402
 
@@ -112,16 +112,28 @@ def test_delta_e_2000_srgb_matches_colour(dt):
 
 
 _de_jit = jax.jit(C.delta_e_2000)
-_lab = st.tuples(st.floats(0, 100), st.floats(-128, 128), st.floats(-128, 128))
+# No subnormals: XLA flushes them to zero. Ties |h1' - h2'| = 180 are skipped: the mean hue
+# switches branch there (CIEDE2000 jumps, by up to ~3 ΔE) and a 1-ulp difference between XLA's
+# and libm's atan2 (or a flushed b -> 0, h' = 0 vs 360) picks the other branch.
+_f = dict(allow_subnormal=False)
+_lab = st.tuples(st.floats(0, 100, **_f), st.floats(-128, 128, **_f), st.floats(-128, 128, **_f))
 
 
-@settings(max_examples=200, deadline=None)
+def _hue_gap_to_seam(p, q):
+    cb7 = ((np.hypot(p[1], p[2]) + np.hypot(q[1], q[2])) / 2) ** 7
+    g = 0.5 * (1 - np.sqrt(cb7 / (cb7 + 25.0 ** 7)))
+    h1, h2 = (np.degrees(np.arctan2(x[2], (1 + g) * x[1])) % 360 for x in (p, q))
+    return abs(abs(h1 - h2) - 180)
+
+
+@settings(max_examples=300, deadline=None, database=None)
 @given(_lab, _lab)
 def test_delta_e_2000_property(p, q):
     p, q = np.array(p), np.array(q)
     d = float(_de_jit(p, q))
     assert d >= 0
     assert d == pytest.approx(float(_de_jit(q, p)), rel=1e-12, abs=1e-12)  # symmetric
+    assume(_hue_gap_to_seam(p, q) > 1e-6)
     assert d == pytest.approx(float(colour.delta_E(p, q, method="CIE 2000")), rel=1e-9, abs=1e-10)
 
 
@@ -194,7 +206,7 @@ def test_shapes_broadcast_jit():
     x, y = SRGB[:12].reshape(3, 4, 3), np.array([0.2, 0.4, 0.6])
     assert jax.eval_shape(C.srgb_to_lab, x).shape == (3, 4, 3)
     assert jax.eval_shape(C.delta_e_2000_srgb, x, y).shape == (3, 4)
-    assert jax.eval_shape(C.delta_e_2000, x[None], x[:, :1]).shape == (3, 3, 4)
+    assert jax.eval_shape(C.delta_e_2000, x[None], x[:, None]).shape == (3, 3, 4)
     np.testing.assert_allclose(jax.jit(C.delta_e_2000_srgb)(x, y),
                                colour.delta_E(ref_lab(x), ref_lab(y), method="CIE 2000"), rtol=1e-12)
     with pytest.raises(ValueError):

@@ -163,30 +163,52 @@ def test_box_and_sphere_normals():
     assert len(s.triangles) == 2 * 32 * 15
 
 
-@settings(max_examples=40, deadline=None)
-@given(st.lists(st.tuples(st.floats(-5, 5), st.floats(-5, 5), st.floats(-5, 5)),
-                min_size=2, max_size=6),
-       st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)),
-       st.floats(0.01, 0.5), st.floats(0.01, 0.5))
-def test_members_are_outward_hexahedra(points, up, width, depth):
-    p = np.array(points)
-    steps = np.linalg.norm(np.diff(p, axis=0), axis=1)
-    d = np.diff(p, axis=0) / np.maximum(steps, 1e-300)[:, None]
-    u = np.array(up)
-    if (steps.min() < 1.0 or np.linalg.norm(u) < 0.1
-            or np.min(np.linalg.norm(np.cross(d, u), axis=1)) < 0.3 * np.linalg.norm(u)
-            or np.min(np.sum(d[1:] * d[:-1], axis=1), initial=1) < 0.5):
-        return                                 # the sharp bends and degenerate frames they ask
-    c = members(p, u, width, depth)
-    assert c.shape == (len(p) - 1, 8, 3)
+def _rotation(a: float, b: float, c: float) -> np.ndarray:
+    ca, sa, cb, sb, cc, sc = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(c), np.sin(c)
+    return (np.array([[ca, -sa, 0], [sa, ca, 0], [0, 0, 1]]) @
+            np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]]) @
+            np.array([[1, 0, 0], [0, cc, -sc], [0, sc, cc]]))
+
+
+def _check_hexahedra(c: np.ndarray) -> None:
+    """Outward (positive volume) hexahedra with planar faces."""
     faces = HEX_FACES[None] + 8 * np.arange(len(c))[:, None, None]
     tris = np.concatenate([faces[..., [0, 1, 2]], faces[..., [0, 2, 3]]], 1)   # (S, 12, 3)
     vol = signed_volumes(c.reshape(-1, 3), tris.reshape(-1, 3), np.repeat(np.arange(len(c)), 12))
     assert np.all(vol > 0)
-    q = c.reshape(-1, 3)[faces]                # every face planar
+    q = c.reshape(-1, 3)[faces]
     n = np.cross(q[..., 1, :] - q[..., 0, :], q[..., 2, :] - q[..., 0, :])
     assert np.allclose(np.einsum("sfc,sfc->sf", n, q[..., 3, :] - q[..., 0, :]), 0, atol=1e-9)
+
+
+angles = st.floats(-np.pi, np.pi)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.tuples(st.floats(1, 5), st.floats(-1, 1)), min_size=1, max_size=6),
+       st.tuples(angles, angles, angles), st.floats(0.01, 0.5), st.floats(0.01, 0.5))
+def test_members_along_a_planar_polyline(steps, rotation, width, depth):
+    heading = np.cumsum([turn for _, turn in steps])
+    step = np.array([[ln * np.cos(h), ln * np.sin(h), 0] for (ln, _), h in zip(steps, heading)])
+    r = _rotation(*rotation)
+    points = np.concatenate([[[0, 0, 0]], np.cumsum(step, axis=0)]) @ r.T + [1, 2, 3]
+    left = np.stack([-np.sin(heading), np.cos(heading), 0 * heading], 1) @ r.T
+    c = members(points, left, width, depth)
+    assert c.shape == (len(steps), 8, 3)
+    _check_hexahedra(c)
     assert np.allclose(c[1:, :4], c[:-1, 4:], atol=1e-9)     # mitered: end = next start
+    assert np.allclose(c[0, :4].mean(0), points[0]) and np.allclose(c[-1, 4:].mean(0), points[-1])
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(3, 40), st.floats(1, 20), st.tuples(angles, angles, angles),
+       st.floats(0.01, 0.5), st.floats(0.01, 0.5))
+def test_members_around_a_closed_ring(n, radius, rotation, width, depth):
+    t = 2 * np.pi * np.arange(n) / n
+    loop = radius * np.stack([np.cos(t), np.sin(t), 0 * t], 1) @ _rotation(*rotation).T
+    c = members(loop, (loop + np.roll(loop, -1, axis=0)) / 2, width, depth, closed=True)
+    _check_hexahedra(c)
+    assert np.allclose(np.roll(c, -1, axis=0)[:, :4], c[:, 4:], atol=1e-9)
 
 
 def test_boxes_layout():
