@@ -9,11 +9,13 @@ Every format is generated from one table of fields (`presets.FIELDS`); every num
 as the shortest decimal of its float32 (`presets.f32_repr`), so C, TOML, JSON and CSV read back
 as the scene's float32 bit for bit.
 
-C names: a material name becomes NAME by replacing each character that is not an ASCII letter or
-digit with '_' and upper-casing ("steel-beam" -> STEEL_BEAM); "M_" is prefixed when the result
-is empty, starts with a digit ("2x4" -> M_2X4) or would start like an OpenGL macro (GL, GLU or
-GLX alone or followed by '_'). Two materials that map to one NAME ("a-b" and "a_b"), or any
-generated identifier used twice, is an ExportError naming both.
+C names: a material name becomes NAME by replacing each run of characters that are not ASCII
+letters or digits with one '_', dropping '_' at either end and upper-casing ("steel-beam" ->
+STEEL_BEAM), so no identifier has a reserved leading '_' or "__". "M_" is prefixed when NAME
+starts with a digit ("2x4" -> M_2X4) or like an OpenGL macro (GL, GLU or GLX alone or followed
+by '_': "gl" -> M_GL); a name with no letter or digit becomes "M". Two materials that map to
+one NAME ("a-b" and "a_b"), or any generated identifier used twice ("steel" with a back
+material and "steel_back"), is an ExportError naming both.
 """
 
 from __future__ import annotations
@@ -41,17 +43,18 @@ class ExportError(TableError):
 
 # ------------------------------------------------------------------------- rows and uncertainty
 def _rows(table: dict) -> list[tuple[str, str, str, dict]]:
-    """(kind, name, path prefix, values) per row: light model, materials (back faces as
-    "back_material" rows), rig, lights."""
-    rows = [("light_model", "light_model", "light_model", table["light_model"])]
+    """(kind, name, path prefix, values) per row: materials (back faces as "back_material"
+    rows), lights, the light model, the rig."""
+    rows = []
     for name, m in table["materials"].items():
         rows.append(("material", name, f"materials.{name}", m))
         if "back" in m:
             rows.append(("back_material", name, f"materials.{name}.back", m["back"]))
-    if "rig" in table:
-        rows.append(("rig", "rig", "rig", table["rig"]))
     rows += [("light", f"GL_LIGHT{light['index']}", light["path"], light)
              for light in table["lights"]]
+    rows.append(("light_model", "light_model", "light_model", table["light_model"]))
+    if "rig" in table:
+        rows.append(("rig", "rig", "rig", table["rig"]))
     return rows
 
 
@@ -115,8 +118,8 @@ def to_csv(table: dict) -> str:
     return buf.getvalue()
 
 
-_MD_SECTIONS = (("Light model", ("light_model",)), ("Materials", ("material", "back_material")),
-                ("Rig", ("rig",)), ("Lights", ("light",)))
+_MD_SECTIONS = (("Materials", ("material", "back_material")), ("Lights", ("light",)),
+                ("Light model", ("light_model",)), ("Rig", ("rig",)))
 
 
 def to_md(table: dict) -> str:
@@ -181,9 +184,10 @@ def dumps(table: dict, fmt: str, guard: str = "CALIB_PARAMETERS_H") -> str:
 
 
 def guard_for(output) -> str:
-    """The include guard for a header written to `output`: its file name as a C identifier."""
-    g = re.sub(r"[^0-9A-Za-z]", "_", Path(output).name).upper()
-    return g if g[:1].isalpha() else f"CALIB_{g}"
+    """The include guard of a header written to `output`: CALIB_ and its file name as a C
+    identifier ("lighting.h" -> CALIB_LIGHTING_H)."""
+    g = re.sub(r"[^0-9A-Za-z]+", "_", Path(output).name).strip("_").upper()
+    return f"CALIB_{g}" if g else "CALIB_PARAMETERS_H"
 
 
 def export(scene_path, fmt: str, output, force: bool = False, view: int = 0) -> Path:
@@ -211,10 +215,13 @@ _IN = "    "
 
 
 def c_name(name: str) -> str:
-    """The C NAME of material `name`: non-alphanumeric (ASCII) characters become '_', then upper
-    case; "M_" in front when that is empty, starts with a digit or like GL_/GLU_/GLX_."""
-    n = re.sub(r"[^0-9A-Za-z]", "_", name).upper()
-    return n if n and not n[0].isdigit() and not _GL_PREFIX.match(n) else f"M_{n}"
+    """The C NAME of material `name`: each run of characters that are not ASCII letters or
+    digits becomes one '_' (none at either end), then upper case; "M_" in front of a name that
+    starts with a digit or like GL_/GLU_/GLX_, and "M" for a name with no letter or digit."""
+    n = re.sub(r"[^0-9A-Za-z]+", "_", name).strip("_").upper()
+    if n and not n[0].isdigit() and not _GL_PREFIX.match(n):
+        return n
+    return f"M_{n}" if n else "M"
 
 
 def c_names(names) -> dict[str, str]:
@@ -224,8 +231,8 @@ def c_names(names) -> dict[str, str]:
         n = c_name(name)
         if n in seen:
             raise ExportError(f"materials {seen[n]!r} and {name!r} both map to the C name {n} "
-                              "(each character that is not an ASCII letter or digit becomes '_', "
-                              "then upper case); rename one of them")
+                              "(each run of characters that are not ASCII letters or digits "
+                              "becomes '_', then upper case); rename one of them")
         seen[n], out[name] = name, n
     return out
 
@@ -351,9 +358,10 @@ def to_c(table: dict, guard: str = "CALIB_PARAMETERS_H") -> str:
         "modelview stack, which is left as it was, as is the matrix mode. The constants",
         f"assume glEnable(GL_NORMALIZE) and glShadeModel(GL_{src['shade_model'].upper()}).",
         "",
-        "C names: every character of a material name that is not an ASCII letter or digit",
-        "becomes '_', then upper case; M_ is prefixed to an empty name, one that starts with",
-        "a digit, or one that starts like an OpenGL macro (GL, GLU, GLX alone or before '_').",
+        "C names: each run of characters of a material name that are not ASCII letters or",
+        "digits becomes one '_' (none at either end), then upper case; M_ is prefixed to a",
+        "name that starts with a digit or like an OpenGL macro (GL, GLU, GLX alone or before",
+        "'_'), and a name with no letter or digit becomes M.",
         *[f"  {name} -> CALIB_{n}, {n}_*" for name, n in names.items()],
     ]
     lines = ["/*", *(_comment(f" * {a}" if a else " *") for a in about), " */",

@@ -232,19 +232,22 @@ def solve(problem: Problem, solver: str = "lm", max_steps: int = 200, rtol: floa
         return r
 
     opt = SOLVERS[solver](rtol, atol)
-    run = jax.jit(lambda u, views: optx.least_squares(fn, opt, u, args=views, max_steps=max_steps,
-                                                      throw=False))
+    def run_solver(u, views):
+        sol = optx.least_squares(fn, opt, u, args=views, max_steps=max_steps, throw=False)
+        return sol.value, sol.result, sol.stats["num_steps"]
+
+    run = jax.jit(run_solver)
     t0 = time.perf_counter()
     compiled = run.lower(u0, problem.views).compile()
     t1 = time.perf_counter()
-    sol = compiled(u0, problem.views)
-    jax.block_until_ready(sol.value)
+    u, result, steps = compiled(u0, problem.views)
+    jax.block_until_ready(u)
     t2 = time.perf_counter()
-    values = np.asarray(params.values(sol.value))
-    ok = sol.result == optx.RESULTS.successful
-    status = "successful" if bool(ok) else _result_name(sol.result)
+    values = np.asarray(params.values(u))
+    ok = result == optx.RESULTS.successful
+    status = "successful" if bool(ok) else _result_name(result)
     return FitResult(problem, values, params.state(jnp.asarray(values, dtype)), status, bool(ok),
-                     int(sol.stats["num_steps"]), t1 - t0, t2 - t1, problem.cost(values),
+                     int(steps), t1 - t0, t2 - t1, problem.cost(values),
                      problem.cost(params.values(u0)), solver, history)
 
 
@@ -254,3 +257,22 @@ def _result_name(result) -> str:
         if hasattr(optx.RESULTS, name) and result == getattr(optx.RESULTS, name):
             return name
     return "failed"
+
+
+def thesis_prior(scene: Scene) -> State:
+    """The scene's state with the thesis' constants where it has them: materials named like a
+    preset (masonry, concrete, aluminum, wood, steel), the rig, the light model's ambient."""
+    from .presets import light_model_preset, material_preset, preset_names, rig_preset
+
+    state = make_state(scene)
+    mats = {n: (material_preset(n) if n in preset_names("materials") else m)
+            for n, m in state.lighting.materials.items()}
+    lm = eqx.tree_at(lambda m: m.ambient, state.lighting.light_model,
+                     light_model_preset("thesis").ambient)
+    lighting = type(state.lighting)(state.lighting.lights, mats, lm)
+    rig = state.rig
+    if rig is not None:
+        r = rig_preset("thesis")
+        rig = eqx.tree_at(lambda x: (x.ambient, x.diffuse, x.specular, x.factors),
+                          rig, (r.ambient, r.diffuse, r.specular, r.factors))
+    return State(lighting, rig, state.first_light)

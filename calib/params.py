@@ -78,7 +78,7 @@ def paths(state: State) -> list[str]:
     return out
 
 
-def _where(path: str, first_light: int):
+def leaf_getter(path: str, first_light: int):
     """The function eqx.tree_at needs to reach the leaf `path` of a State."""
     m = re.fullmatch(r"lights\[(\d+)\]\.(\w+)", path)
     if m:
@@ -183,7 +183,7 @@ class Params:
         wheres, leaves = [], []
         for g, s in self._slices():
             for p in g.paths:
-                where = _where(p, base.first_light)
+                where = leaf_getter(p, base.first_light)
                 leaf = where(base)
                 v = values[s].astype(leaf.dtype)
                 wheres.append(where)
@@ -194,7 +194,7 @@ class Params:
         """(n,) physical starting values (the first path of each tie group)."""
         out = []
         for g in self.groups:
-            leaf = np.asarray(_where(g.paths[0], self.base.first_light)(self.base), np.float64)
+            leaf = np.asarray(leaf_getter(g.paths[0], self.base.first_light)(self.base), np.float64)
             out.append(np.atleast_1d(leaf)[:g.size])
         return np.concatenate(out) if out else np.zeros(0)
 

@@ -104,16 +104,17 @@ def _eye_light(light: Light, modelview: np.ndarray, dtype) -> tuple[jax.Array, j
 
 
 def shade_vertices(key: LightingKey, lighting: Lighting, eye_positions: jax.Array,
-                   eye_normals: jax.Array, material: jax.Array, modelview: np.ndarray
-                   ) -> tuple[jax.Array, jax.Array | None]:
+                   eye_normals: jax.Array, material: jax.Array, modelview: np.ndarray,
+                   material_names: tuple[str, ...]) -> tuple[jax.Array, jax.Array | None]:
     """Clamped RGB vertex colors.
 
     eye_positions, eye_normals: (V, 3) eye space (normals need not be unit); material: (V,) int
-    index into `lighting.materials`; modelview: (4, 4) viewing matrix for world-frame lights.
+    index into `material_names` (names of `lighting.materials`: a pytree dict does not keep
+    its order, so the mesh's order is passed explicitly); modelview: (4, 4) viewing matrix for world-frame lights.
     Returns (front (V, 3), back (V, 3) or None): back is lit with −n and the back material,
     computed only with two-sided lighting."""
     dtype = eye_positions.dtype
-    mats = list(lighting.materials.values())
+    mats = [lighting.materials[n] for n in material_names]
 
     def gather(field, back):
         table = jnp.stack([getattr(m.back_or_front if back else m, field) for m in mats])

@@ -189,7 +189,7 @@ class GLRenderer:
         lighting = scene.lighting_for(view) if lighting is None else lighting
         validate(lighting)
         mesh = scene.mesh
-        names = tuple(mesh.material_names) or lighting.material_names
+        names = tuple(mesh.material_names) or tuple(lighting.materials)
         missing = sorted({names[i] for i in np.unique(mesh.material)} - set(lighting.materials))
         if missing:
             raise ValueError(f"material(s) {missing} used by the mesh are not in the lighting; "

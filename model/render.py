@@ -25,7 +25,7 @@ class ViewGeometry(eqx.Module):
 
     frags: fragments with vertex ids into the compact vertex set of U visible vertices;
     eye_positions, eye_normals (U, 3) float64; material (U,) int32; clip (U, 4) float64;
-    modelview (4, 4); flat_vertex (P,) compact provoking vertex per fragment, or None (smooth).
+    modelview (4, 4); material_names: what `material` indexes; flat_vertex (P,) compact provoking vertex per fragment, or None (smooth).
     A pytree (arrays are leaves), so it can be passed into jitted functions as data."""
 
     frags: Fragments
@@ -36,6 +36,7 @@ class ViewGeometry(eqx.Module):
     modelview: np.ndarray
     flat_vertex: np.ndarray | None
     background: tuple[float, float, float] = eqx.field(static=True)
+    material_names: tuple[str, ...] = eqx.field(static=True)
 
 
 def prepare(scene: Scene, view: int = 0) -> ViewGeometry:
@@ -57,7 +58,7 @@ def prepare(scene: Scene, view: int = 0) -> ViewGeometry:
     eye = mesh.positions[used] @ mv[:3, :3].T + mv[:3, 3]
     return ViewGeometry(frags, eye, mesh.normals[used] @ normal_matrix.T,
                         mesh.material[used].astype(np.int32), clip[used], mv, flat,
-                        tuple(scene.background))
+                        tuple(scene.background), tuple(mesh.material_names))
 
 
 def vertex_colors(geometry: ViewGeometry, lighting: Lighting, key: LightingKey | None = None,
@@ -66,7 +67,8 @@ def vertex_colors(geometry: ViewGeometry, lighting: Lighting, key: LightingKey |
     key = lighting_key(lighting) if key is None else key
     return shade_vertices(key, lighting, jnp.asarray(geometry.eye_positions, dtype),
                           jnp.asarray(geometry.eye_normals, dtype),
-                          jnp.asarray(geometry.material), geometry.modelview)
+                          jnp.asarray(geometry.material), geometry.modelview,
+                          geometry.material_names)
 
 
 def shade(geometry: ViewGeometry, lighting: Lighting, key: LightingKey | None = None,

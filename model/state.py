@@ -106,15 +106,12 @@ class LightModel(eqx.Module):
 class Lighting(eqx.Module):
     """Everything the lighting equation reads: lights (GL_LIGHT0..), materials by name, model.
 
-    `materials` is ordered: a mesh's material index i refers to `list(materials)[i]`."""
+    Meshes refer to materials by name (`Mesh.material_names`); JAX re-sorts a dict's keys when
+    it rebuilds a pytree, so nothing may rely on the order of `materials`."""
 
     lights: tuple[Light, ...]
     materials: dict[str, Material]
     light_model: LightModel
-
-    @property
-    def material_names(self) -> tuple[str, ...]:
-        return tuple(self.materials)
 
 
 def astype(tree, dtype):

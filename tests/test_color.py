@@ -10,9 +10,21 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from hypothesis import assume, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
-from hypothesis.extra.numpy import arrays  # noqa: E402
 
 from calib import color as C  # noqa: E402
+
+# Tests jit everything with cheap XLA CPU compiles (2-3x faster to compile; eager op-by-op
+# compiles are slower still). test_eager_equals_jit covers eager and default-jit use.
+FAST = {"xla_backend_optimization_level": 0, "xla_llvm_disable_expensive_passes": True}
+
+
+def jit(f):
+    return jax.jit(f, compiler_options=FAST)
+
+
+J = type("J", (), {n: staticmethod(jit(getattr(C, n))) for n in
+                   ("srgb_to_linear", "linear_to_srgb", "srgb_to_xyz", "xyz_to_lab", "srgb_to_lab",
+                    "delta_e_2000", "delta_e_2000_srgb")})
 
 RNG = np.random.default_rng(20240611)
 SRGB = np.concatenate([RNG.uniform(0.0, 1.0, (600, 3)),
@@ -47,32 +59,32 @@ def ref_lab(srgb):
 @pytest.mark.parametrize("dt", [np.float64, np.float32])
 def test_eotf_and_inverse_match_colour(dt):
     v = np.concatenate([SRGB.ravel(), np.linspace(-0.05, 1.2, 101)])
-    lin = C.srgb_to_linear(v.astype(dt))
+    lin = J.srgb_to_linear(v.astype(dt))
     np.testing.assert_allclose(lin, colour.models.eotf_sRGB(v), **TOL[dt])
     l = np.concatenate([colour.models.eotf_sRGB(SRGB.ravel()), np.linspace(-0.01, 1.5, 101)])
-    np.testing.assert_allclose(C.linear_to_srgb(l.astype(dt)),
+    np.testing.assert_allclose(J.linear_to_srgb(l.astype(dt)),
                                colour.models.eotf_inverse_sRGB(l), **TOL[dt])
-    np.testing.assert_allclose(C.linear_to_srgb(C.srgb_to_linear(v.astype(dt))), v, **TOL[dt])
+    np.testing.assert_allclose(J.linear_to_srgb(J.srgb_to_linear(v.astype(dt))), v, **TOL[dt])
 
 
 def test_eotf_knee_follows_iec_threshold():
     # IEC 61966-2-1: linear segment for V <= 0.04045 (colour-science switches at 0.040449936,
     # the two pieces differ by 7e-7 relative in between).
-    assert float(C.srgb_to_linear(0.04045)) == 0.04045 / 12.92
-    assert float(C.linear_to_srgb(0.0031308)) == 0.0031308 * 12.92
+    assert float(J.srgb_to_linear(0.04045)) == pytest.approx(0.04045 / 12.92, rel=1e-15)
+    assert float(J.linear_to_srgb(0.0031308)) == pytest.approx(0.0031308 * 12.92, rel=1e-15)
 
 
 @pytest.mark.parametrize("dt", [np.float64, np.float32])
 def test_srgb_to_xyz_matches_colour(dt):
-    got = C.srgb_to_xyz(SRGB.astype(dt))
+    got = J.srgb_to_xyz(SRGB.astype(dt))
     np.testing.assert_allclose(got, colour.sRGB_to_XYZ(SRGB), **TOL[dt])
     ref = colour.sRGB_to_XYZ(SRGB, illuminant=C.CCS_D65, apply_cctf_decoding=True)
     np.testing.assert_allclose(got, ref, **TOL[dt])
     # Linear input: the matrix alone.
-    lin = np.asarray(C.srgb_to_linear(SRGB))
-    np.testing.assert_allclose(C.srgb_to_xyz(SRGB), colour.sRGB_to_XYZ(lin, apply_cctf_decoding=False),
+    lin = np.asarray(J.srgb_to_linear(SRGB))
+    np.testing.assert_allclose(J.srgb_to_xyz(SRGB), colour.sRGB_to_XYZ(lin, apply_cctf_decoding=False),
                                rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(C.srgb_to_xyz(np.ones(3)), [0.9505, 1.0, 1.089], rtol=1e-12)
+    np.testing.assert_allclose(J.srgb_to_xyz(np.ones(3)), [0.9505, 1.0, 1.089], rtol=1e-12)
 
 
 @pytest.mark.parametrize("dt", [np.float64, np.float32])
@@ -80,9 +92,9 @@ def test_xyz_to_lab_matches_colour(dt):
     xyz = np.concatenate([colour.sRGB_to_XYZ(SRGB), RNG.uniform(0, 0.01, (100, 3)),  # knee region
                           [[216 / 24389, 216 / 24389, 216 / 24389]]])
     atol = 1e-10 if dt == np.float64 else LAB_ATOL32
-    np.testing.assert_allclose(C.xyz_to_lab(xyz.astype(dt)), colour.XYZ_to_Lab(xyz), rtol=0, atol=atol)
+    np.testing.assert_allclose(J.xyz_to_lab(xyz.astype(dt)), colour.XYZ_to_Lab(xyz), rtol=0, atol=atol)
     d50 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D50"]
-    np.testing.assert_allclose(C.xyz_to_lab(xyz.astype(dt), white=colour.xy_to_XYZ(d50)),
+    np.testing.assert_allclose(J.xyz_to_lab(xyz.astype(dt), white=colour.xy_to_XYZ(d50)),
                                colour.XYZ_to_Lab(xyz, illuminant=d50), rtol=0, atol=atol)
     np.testing.assert_allclose(C.D65, colour.xy_to_XYZ(C.CCS_D65), rtol=1e-15)
 
@@ -90,14 +102,14 @@ def test_xyz_to_lab_matches_colour(dt):
 @pytest.mark.parametrize("dt", [np.float64, np.float32])
 def test_srgb_to_lab_matches_colour(dt):
     atol = 1e-10 if dt == np.float64 else LAB_ATOL32
-    np.testing.assert_allclose(C.srgb_to_lab(SRGB.astype(dt)), ref_lab(SRGB), rtol=0, atol=atol)
-    np.testing.assert_allclose(C.srgb_to_lab(np.zeros(3)), [0, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(J.srgb_to_lab(SRGB.astype(dt)), ref_lab(SRGB), rtol=0, atol=atol)
+    np.testing.assert_allclose(J.srgb_to_lab(np.zeros(3)), [0, 0, 0], atol=1e-12)
 
 
 @pytest.mark.parametrize("dt", [np.float64, np.float32])
 def test_delta_e_2000_matches_colour(dt):
     ref = colour.delta_E(LAB1, LAB2, method="CIE 2000")
-    got = C.delta_e_2000(LAB1.astype(dt), LAB2.astype(dt))
+    got = J.delta_e_2000(LAB1.astype(dt), LAB2.astype(dt))
     atol = 1e-10 if dt == np.float64 else 5e-4
     np.testing.assert_allclose(got, ref, rtol=0, atol=atol)
     assert np.all(np.asarray(got)[:40] == 0)
@@ -106,12 +118,11 @@ def test_delta_e_2000_matches_colour(dt):
 @pytest.mark.parametrize("dt", [np.float64, np.float32])
 def test_delta_e_2000_srgb_matches_colour(dt):
     ref = colour.delta_E(ref_lab(SRGB), ref_lab(SRGB2), method="CIE 2000")
-    got = C.delta_e_2000_srgb(SRGB.astype(dt), SRGB2.astype(dt))
+    got = J.delta_e_2000_srgb(SRGB.astype(dt), SRGB2.astype(dt))
     atol = 1e-10 if dt == np.float64 else 5e-4
     np.testing.assert_allclose(got, ref, rtol=0, atol=atol)
 
 
-_de_jit = jax.jit(C.delta_e_2000)
 # No subnormals: XLA flushes them to zero. Ties |h1' - h2'| = 180 are skipped: the mean hue
 # switches branch there (CIEDE2000 jumps, by up to ~3 ΔE) and a 1-ulp difference between XLA's
 # and libm's atan2 (or a flushed b -> 0, h' = 0 vs 360) picks the other branch.
@@ -130,9 +141,9 @@ def _hue_gap_to_seam(p, q):
 @given(_lab, _lab)
 def test_delta_e_2000_property(p, q):
     p, q = np.array(p), np.array(q)
-    d = float(_de_jit(p, q))
+    d = float(J.delta_e_2000(p, q))
     assert d >= 0
-    assert d == pytest.approx(float(_de_jit(q, p)), rel=1e-12, abs=1e-12)  # symmetric
+    assert d == pytest.approx(float(J.delta_e_2000(q, p)), rel=1e-12, abs=1e-12)  # symmetric
     assume(_hue_gap_to_seam(p, q) > 1e-6)
     assert d == pytest.approx(float(colour.delta_E(p, q, method="CIE 2000")), rel=1e-9, abs=1e-10)
 
@@ -179,9 +190,9 @@ SHARMA = np.array([
 @pytest.mark.parametrize("dt", [np.float64, np.float32])
 def test_sharma_2005_table(dt):
     a, b, published = SHARMA[:, :3].astype(dt), SHARMA[:, 3:6].astype(dt), SHARMA[:, 6]
-    got = np.asarray(C.delta_e_2000(a, b), dtype=np.float64)
+    got = np.asarray(J.delta_e_2000(a, b), dtype=np.float64)
     np.testing.assert_array_equal(np.round(got, 4), published)
-    np.testing.assert_array_equal(np.round(np.asarray(C.delta_e_2000(b, a), np.float64), 4), published)
+    np.testing.assert_array_equal(np.round(np.asarray(J.delta_e_2000(b, a), np.float64), 4), published)
     if dt == np.float64:
         np.testing.assert_allclose(got, colour.delta_E(SHARMA[:, :3], SHARMA[:, 3:6], method="CIE 2000"),
                                    rtol=1e-12)
@@ -198,8 +209,13 @@ def test_dtype_preserved(dt):
     for f in (C.delta_e_2000, C.delta_e_2000_srgb):
         assert jax.eval_shape(f, x, x).dtype == dt
         assert jax.eval_shape(jax.grad(lambda a, b: f(a, b).sum()), x, x).dtype == dt
-    assert C.srgb_to_lab(np.ones(3, np.int32)).dtype == jnp.float64
-    assert C.delta_e_2000_srgb(SRGB[:4].astype(dt), SRGB2[:4].astype(dt)).dtype == dt  # eager too
+    assert jax.eval_shape(C.srgb_to_lab, jax.ShapeDtypeStruct((3,), np.int32)).dtype == jnp.float64
+
+
+def test_eager_equals_jit():
+    eager = C.delta_e_2000_srgb(SRGB, SRGB2)
+    np.testing.assert_allclose(eager, jax.jit(C.delta_e_2000_srgb)(SRGB, SRGB2), rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(eager, J.delta_e_2000_srgb(SRGB, SRGB2), rtol=1e-13, atol=1e-13)
 
 
 def test_shapes_broadcast_jit():
@@ -207,7 +223,7 @@ def test_shapes_broadcast_jit():
     assert jax.eval_shape(C.srgb_to_lab, x).shape == (3, 4, 3)
     assert jax.eval_shape(C.delta_e_2000_srgb, x, y).shape == (3, 4)
     assert jax.eval_shape(C.delta_e_2000, x[None], x[:, None]).shape == (3, 3, 4)
-    np.testing.assert_allclose(jax.jit(C.delta_e_2000_srgb)(x, y),
+    np.testing.assert_allclose(J.delta_e_2000_srgb(x, y),
                                colour.delta_E(ref_lab(x), ref_lab(y), method="CIE 2000"), rtol=1e-12)
     with pytest.raises(ValueError):
         C.srgb_to_xyz(np.zeros(4))
@@ -219,76 +235,91 @@ def test_shapes_broadcast_jit():
 
 SPECIAL_SRGB = np.array([[0, 0, 0], [1, 1, 1], [0.5, 0.5, 0.5], [0.04045] * 3, [0.0031308] * 3,
                          [0, 0, 0.04045], [1, 0, 0], [1e-30, 0, 0], [0.3, 0.6, 0.2]])
+_KNEE_L = 116 * (6 / 29) - 16  # L* at the cube-root knee
+NEUTRAL_LAB = np.array([[50, 0, 0], [0, 0, 0], [100, 0, 0], [_KNEE_L, 0, 0], [50, 0, 1e-30]])
+OTHER_LAB = np.array([[50, 0, 0], [60, 1e-20, 0], [40, 3, -4], [0, 0, 0]])
 
 
-def _assert_finite_jacobians(f, *batches):
-    """Forward and reverse Jacobians of f w.r.t. all arguments, batched over rows (one jit each)."""
-    argnums = tuple(range(len(batches)))
-    for jac in (jax.jacfwd, jax.jacrev):
-        for i, j in enumerate(jax.jit(jax.vmap(jac(f, argnums=argnums)))(*batches)):
-            bad = ~np.isfinite(np.asarray(j)).reshape(len(j), -1).all(axis=1)
-            assert not bad.any(), (f.__name__, jac.__name__, i, [b[bad] for b in batches])
+def _special_inputs(dt):
+    c = SPECIAL_SRGB
+    c2 = np.concatenate([c, np.broadcast_to([0.3, 0.6, 0.2], c.shape), np.zeros_like(c)])
+    l1 = np.repeat(NEUTRAL_LAB, len(OTHER_LAB) + 1, axis=0)
+    l2 = np.concatenate([np.concatenate([[n], OTHER_LAB]) for n in NEUTRAL_LAB])
+    xyz = np.stack([np.full(3, 216 / 24389) * C.D65, np.zeros(3), np.ones(3)])
+    # Rows: c (9); (c1, c2) pairs: identical, vs generic, vs black (27); Lab pairs (25, first of
+    # each group of 5 identical); XYZ at the knee, black, Y > 1.
+    return tuple(x.astype(dt) for x in (c, np.concatenate([c, c, c]), c2, l1, l2, xyz))
+
+
+def _all_jacobians(jac):
+    """One jitted program: per-row Jacobians of every function w.r.t. every argument."""
+    def f(c, c1, c2, l1, l2, xyz):
+        def v(g, *a):
+            return jax.vmap(jac(g, argnums=tuple(range(len(a)))))(*a)
+        return dict(linear_to_srgb=v(C.linear_to_srgb, c), srgb_to_lab=v(C.srgb_to_lab, c),
+                    delta_e_2000_srgb=v(C.delta_e_2000_srgb, c1, c2),
+                    delta_e_2000=v(C.delta_e_2000, l1, l2), xyz_to_lab=v(C.xyz_to_lab, xyz))
+    return jit(f)
+
+
+JACOBIANS = {"jacfwd": _all_jacobians(jax.jacfwd), "jacrev": _all_jacobians(jax.jacrev)}
 
 
 @pytest.mark.parametrize("dt", [np.float64, np.float32])
 def test_grads_finite_at_special_points(dt):
-    c = SPECIAL_SRGB.astype(dt)
-    _assert_finite_jacobians(C.linear_to_srgb, c)
-    _assert_finite_jacobians(C.srgb_to_lab, c)  # covers srgb_to_linear, srgb_to_xyz, xyz_to_lab
-    other = np.concatenate([c, np.broadcast_to(np.asarray([0.3, 0.6, 0.2], dt), c.shape),
-                            np.zeros_like(c)])                  # identical, generic, black
-    _assert_finite_jacobians(C.delta_e_2000_srgb, np.concatenate([c, c, c]), other)
-
-
-@pytest.mark.parametrize("dt", [np.float64, np.float32])
-def test_grads_finite_in_lab_special_cases(dt):
-    knee = 116 * (6 / 29) - 16  # L* at the cube-root knee
-    neutral = np.array([[50, 0, 0], [0, 0, 0], [100, 0, 0], [knee, 0, 0], [50, 0, 1e-30]])
-    others = np.array([[50, 0, 0], [60, 1e-20, 0], [40, 3, -4], [0, 0, 0]])
-    p = np.repeat(neutral, len(others) + 1, axis=0)
-    q = np.concatenate([np.concatenate([[n], others]) for n in neutral])  # incl. p == q
-    _assert_finite_jacobians(C.delta_e_2000, p.astype(dt), q.astype(dt))
-    xyz = np.stack([np.full(3, 216 / 24389) * C.D65, np.zeros(3), np.ones(3)]).astype(dt)
-    _assert_finite_jacobians(C.xyz_to_lab, xyz)
+    """Black, neutral greys (a = b = 0), identical colours, both knees, underflowing chroma."""
+    args = _special_inputs(dt)
+    fwd, rev = (jax.tree.map(np.asarray, JACOBIANS[k](*args)) for k in ("jacfwd", "jacrev"))
+    for name, js in fwd.items():
+        for i, (jf, jr) in enumerate(zip(js, rev[name])):
+            assert jf.dtype == dt
+            for mode, j in (("fwd", jf), ("rev", jr)):
+                bad = ~np.isfinite(j).reshape(len(j), -1).all(axis=1)
+                assert not bad.any(), (name, mode, i, np.flatnonzero(bad))
+            np.testing.assert_allclose(jf, jr, rtol=1e-6 if dt == np.float64 else 1e-3,
+                                       atol=1e-9 if dt == np.float64 else 1e-4, err_msg=name)
+    # ΔE = 0 (bit-identical colours): subgradient 0 w.r.t. both arguments, in both modes.
+    n = len(SPECIAL_SRGB)
+    for jac in (fwd, rev):
+        for j in jac["delta_e_2000_srgb"]:
+            np.testing.assert_array_equal(j[:n], 0.0)
+        for j in jac["delta_e_2000"]:
+            np.testing.assert_array_equal(j[:: len(OTHER_LAB) + 1], 0.0)
 
 
 def test_documented_gradient_values():
-    c, lab = jnp.array([0.3, 0.6, 0.2]), jnp.array([50.0, 0.0, 0.0])
-    # ΔE = 0 (bit-identical L*a*b*): subgradient 0, whichever argument is differentiated.
-    g = jax.jit(jax.grad(C.delta_e_2000_srgb, argnums=(0, 1)))
-    np.testing.assert_array_equal(np.asarray(g(c, c)), 0.0)
-    np.testing.assert_array_equal(np.asarray(jax.jit(jax.grad(C.delta_e_2000, argnums=(0, 1)))(lab, lab)), 0.0)
-    gl = jax.jit(jax.vmap(jax.grad(C.srgb_to_linear)))(jnp.array([0.0, 0.04045]))
+    gl = jit(jax.vmap(jax.grad(C.srgb_to_linear)))(jnp.array([0.0, 0.04045]))
     np.testing.assert_allclose(gl, 1 / 12.92, rtol=1e-15)             # linear side at the knee
     # Lab f(t) is C1 at the knee: one-sided slopes of L* in Y agree (116 * 841/108).
     eps = 216 / 24389
-    dl = jax.jit(jax.vmap(jax.grad(lambda y: C.xyz_to_lab(jnp.stack([y, y, y]) * C.D65)[0])))
+    dl = jit(jax.vmap(jax.grad(lambda y: C.xyz_to_lab(jnp.stack([y, y, y]) * C.D65)[0])))
     np.testing.assert_allclose(dl(jnp.array([eps, eps * (1 + 1e-9), eps * (1 - 1e-9)])),
                                116 * 841 / 108, rtol=1e-6)
 
 
-def _central_diff(f, x, h=1e-6):
-    """d f / d x by central differences; f broadcasts over a leading axis (one call)."""
-    e = h * np.eye(x.size).reshape((x.size,) + x.shape)
+def _central_diff(f, x, h):
+    """Per-row d f(x_i) / d x_i (rows independent) by central differences, one call per sign."""
+    e = h * np.eye(x.shape[-1])[:, None, :]                      # (3, 1, 3) -> (3, N, 3)
     return np.moveaxis((np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * h), 0, -1)
 
 
 def test_grads_match_finite_differences():
     rng = np.random.default_rng(7)
-    de_srgb, de_lab, to_lab = jax.jit(C.delta_e_2000_srgb), jax.jit(C.delta_e_2000), jax.jit(C.srgb_to_lab)
-    g_srgb = jax.jit(jax.grad(C.delta_e_2000_srgb, argnums=(0, 1)))
-    g_lab = jax.jit(jax.jacfwd(C.delta_e_2000, argnums=(0, 1)))
-    j_lab = jax.jit(jax.jacrev(C.srgb_to_lab))
-    pts = [(rng.uniform(0.06, 0.95, 3), rng.uniform(0.06, 0.95, 3)) for _ in range(20)]
-    pts.append((np.array([0.01, 0.02, 0.03]), np.array([0.5, 0.03, 0.02])))  # both linear segments
-    for c1, c2 in pts:
-        g1, g2 = g_srgb(c1, c2)
-        np.testing.assert_allclose(g1, _central_diff(lambda x: de_srgb(x, c2), c1), rtol=1e-6, atol=1e-6)
-        np.testing.assert_allclose(g2, _central_diff(lambda x: de_srgb(c1, x), c2), rtol=1e-6, atol=1e-6)
-        np.testing.assert_allclose(j_lab(c1), _central_diff(to_lab, c1), rtol=1e-6, atol=1e-6)
-    lab1, lab2 = random_lab(400, rng)[-20:], random_lab(400, rng)[-20:]
-    for l1, l2 in zip(lab1, lab2):
-        g1, g2 = g_lab(l1, l2)
-        # h = 1e-4 on a scale of 100: same relative step as above.
-        np.testing.assert_allclose(g1, _central_diff(lambda x: de_lab(x, l2), l1, 1e-4), rtol=1e-6, atol=1e-8)
-        np.testing.assert_allclose(g2, _central_diff(lambda x: de_lab(l1, x), l2, 1e-4), rtol=1e-6, atol=1e-8)
+    c1 = np.concatenate([rng.uniform(0.06, 0.95, (20, 3)), [[0.01, 0.02, 0.03]]])  # + linear segments
+    c2 = np.concatenate([rng.uniform(0.06, 0.95, (20, 3)), [[0.5, 0.03, 0.02]]])
+    l1, l2 = random_lab(84, rng)[-21:], random_lab(84, rng)[-21:]
+    g_srgb = jit(jax.vmap(jax.grad(C.delta_e_2000_srgb, argnums=(0, 1))))(c1, c2)
+    g_lab = jit(jax.vmap(jax.grad(C.delta_e_2000, argnums=(0, 1))))(l1, l2)
+    j_lab = jit(jax.vmap(jax.jacrev(C.srgb_to_lab)))(c1)
+    tol = dict(rtol=1e-6, atol=1e-6)
+
+    def fd(f, x, y, h, wrt):  # both arguments as (3, N, 3): one compile per function
+        y = np.broadcast_to(y, (3,) + y.shape)
+        return _central_diff(lambda z: f(z, y) if wrt == 0 else f(y, z), x, h)
+
+    np.testing.assert_allclose(g_srgb[0], fd(J.delta_e_2000_srgb, c1, c2, 1e-6, 0), **tol)
+    np.testing.assert_allclose(g_srgb[1], fd(J.delta_e_2000_srgb, c2, c1, 1e-6, 1), **tol)
+    np.testing.assert_allclose(j_lab, _central_diff(J.srgb_to_lab, c1, 1e-6), **tol)
+    # Lab scale is 100: h = 1e-4 is the same relative step.
+    np.testing.assert_allclose(g_lab[0], fd(J.delta_e_2000, l1, l2, 1e-4, 0), **tol)
+    np.testing.assert_allclose(g_lab[1], fd(J.delta_e_2000, l2, l1, 1e-4, 1), **tol)

@@ -1,0 +1,474 @@
+"""`calib export`: the C header drawn by real OpenGL, round trips of every format, bad input."""
+
+from __future__ import annotations
+
+import csv
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from calib.export import ExportError, build_table, c_name, c_names, dumps, export, load_table
+from calib.io import OutputError
+from calib.presets import FIELDS, TableError, materials_from_table
+from model import load_scene, render, to_uint8
+
+C_DIR = Path(__file__).with_name("c")
+
+# A fitted scene: a built-in sphere, a floor and two panels (OBJ) in front of and behind the
+# camera's focus; a material named "steel-beam" (not a C identifier), a preset material named
+# "2x4", a two-sided "panel" whose back (seen on the far panel) has its own material; a
+# world-frame positional spot light with attenuation, an eye-frame directional light and a
+# disabled one. Every shininess is above 0 (GL_LIGHTING.md: Mesa's shininess-0 deviation).
+SCENE = """
+[viewport]
+width = 128
+height = 96
+
+[camera]
+projection = "perspective"
+fovy = 45.0
+near = 1.0
+far = 50.0
+eye = [0.8, 1.6, 5.0]
+center = [0.0, -0.2, 0.0]
+up = [0.0, 1.0, 0.0]
+
+[light_model]
+ambient = [0.15, 0.15, 0.15, 1.0]
+local_viewer = true
+two_side = true
+
+[render]
+shade_model = "smooth"
+background = [0.1, 0.12, 0.15]
+
+[[lights]]
+frame = "world"
+ambient = [0.05, 0.05, 0.05, 1.0]
+diffuse = [1.0, 0.95, 0.85, 1.0]
+specular = [1.0, 1.0, 1.0, 1.0]
+position = [0.5, 3.0, 2.5, 1.0]
+spot_direction = [-0.15, -1.0, -0.8]
+spot_exponent = 5.0
+spot_cutoff = 40.0
+constant_attenuation = 0.6
+linear_attenuation = 0.08
+quadratic_attenuation = 0.03
+
+[[lights]]
+frame = "eye"
+diffuse = [0.35, 0.4, 0.45, 1.0]
+specular = [0.3, 0.3, 0.3, 1.0]
+position = [-0.3, 0.4, 1.0, 0.0]
+
+[[lights]]
+enabled = false
+diffuse = [1.0, 0.0, 0.0, 1.0]
+
+[materials.steel-beam]
+ambient = [0.3, 0.1, 0.1, 1.0]
+diffuse = [0.6, 0.15, 0.1, 1.0]
+specular = [0.8, 0.5, 0.5, 1.0]
+emission = [0.02, 0.0, 0.0, 1.0]
+shininess = 40.0
+
+[materials.2x4]
+preset = "wood"
+
+[materials.panel]
+ambient = [0.2, 0.3, 0.2, 1.0]
+diffuse = [0.3, 0.6, 0.35, 1.0]
+specular = [0.3, 0.3, 0.3, 1.0]
+shininess = 20.0
+
+[materials.panel.back]
+ambient = [0.1, 0.1, 0.3, 1.0]
+diffuse = [0.2, 0.25, 0.8, 1.0]
+specular = [0.5, 0.5, 0.6, 1.0]
+shininess = 64.0
+
+[[objects]]
+mesh = "sphere"
+material = "steel-beam"
+params = { radius = 0.9, segments = 24, rings = 12 }
+
+[[objects]]
+mesh = "panels.obj"
+material = "2x4"
+
+[fit]
+schema = 1
+toolkit = "0.1.0"
+date = "2026-12-12T13:30:00Z"
+scene = "start.toml"
+targets = [{ path = "target.png", sha256 = "ab12" }]
+status = "successful"
+steps = 12
+loss = "rgb"
+
+[fit.image_errors]
+rmse_255 = 0.41
+delta_e_mean = 0.2
+delta_e_p95 = 0.6
+ssim = 0.998
+
+[fit.parameters."materials.steel-beam.diffuse"]
+value = [0.6, 0.15, 0.1]
+stderr = [0.001, 0.0015, 0.002]
+ci_low = [0.598, 0.147, 0.096]
+ci_high = [0.602, 0.153, 0.104]
+identified = [true, true, false]
+
+[fit.parameters."lights[0].spot_cutoff"]
+value = 40.0
+stderr = 0.25
+ci_low = 39.5
+ci_high = 40.5
+identified = true
+"""
+
+# floor (y = -1, facing up), a panel facing the camera (front) and one facing away (its back
+# is what the camera sees), all counter-clockwise seen from their front side
+PANELS = """
+v -3 -1 -3
+v -3 -1 3
+v 3 -1 3
+v 3 -1 -3
+v 0.5 -1 -1.5
+v 2.5 -1 -1.5
+v 2.5 1.5 -1.5
+v 0.5 1.5 -1.5
+v -2.5 -1 -1.5
+v -0.5 -1 -1.5
+v -0.5 1.5 -1.5
+v -2.5 1.5 -1.5
+usemtl 2x4
+f 1 2 3 4
+usemtl panel
+f 5 6 7 8
+f 9 12 11 10
+"""
+
+
+def _write_scene(folder: Path, text: str = SCENE, name: str = "fitted.toml") -> Path:
+    (folder / "panels.obj").write_text(PANELS)
+    path = folder / name
+    path.write_text(text)
+    return path
+
+
+def _bits(x) -> np.ndarray:
+    return np.asarray(x, np.float32).reshape(-1).view(np.uint32)
+
+
+def _assert_same_lighting(table: dict, lighting) -> None:
+    """Every material, light and light-model number of `table` is the float32 of `lighting`."""
+    for name, m in lighting.materials.items():
+        for side, got in ((m, table["materials"][name]),
+                          (m.back, table["materials"][name].get("back"))):
+            assert (side is None) == (got is None), name
+            for f in FIELDS["material"] if side is not None else ():
+                assert np.array_equal(_bits(got[f.name]), _bits(getattr(side, f.name))), \
+                    (name, f.name)
+    assert len(table["lights"]) == len(lighting.lights)
+    for light, got in zip(lighting.lights, table["lights"]):
+        for f in FIELDS["light"]:
+            want = getattr(light, f.name)
+            if f.numeric:
+                assert np.array_equal(_bits(got[f.name]), _bits(want)), f.name
+            else:
+                assert got[f.name] == want, f.name
+    assert np.array_equal(_bits(table["light_model"]["ambient"]),
+                          _bits(lighting.light_model.ambient))
+
+
+# ------------------------------------------------------------------ end to end with real OpenGL
+def _need(ok: bool, why: str) -> None:
+    if not ok:
+        if os.environ.get("CI"):
+            pytest.fail(f"{why} (CI is set: the C end-to-end test must run)")
+        pytest.skip(why)
+
+
+def _compile(args: list[str], cwd: Path) -> None:
+    r = subprocess.run(args, cwd=cwd, capture_output=True, text=True)
+    assert r.returncode == 0, f"{' '.join(args)} failed:\n{r.stderr}"
+
+
+def _geometry(scene, path: Path) -> None:
+    """The text file tests/c/draw_scene.c reads: camera matrices, then the mesh as GL
+    primitives (a fan of one face with provoking vertex 0 is one GL_POLYGON)."""
+    mesh, cam = scene.mesh, scene.views[0].camera
+    order = list(scene.lighting.materials)
+    tri, prov, face = mesh.triangles, mesh.provoking, mesh.face
+    prims, t = [], 0
+    while t < len(tri):
+        u = t
+        if prov[t] == 0:
+            while u + 1 < len(tri) and prov[u + 1] == 0 and face[u + 1] == face[t]:
+                u += 1
+            idx, mode = [tri[t][0], tri[t][1], *(tri[k][2] for k in range(t, u + 1))], 1
+        else:
+            idx, mode = list(tri[t]), 0
+        prims.append((order.index(mesh.material_names[mesh.material[tri[t][0]]]), mode, idx))
+        t = u + 1
+    lines = [f"{scene.width} {scene.height} {int(scene.shade_model == 'smooth')}",
+             " ".join(map(repr, map(float, scene.background))),
+             " ".join(repr(float(x)) for x in np.asarray(cam.projection).T.reshape(-1)),
+             " ".join(repr(float(x)) for x in np.asarray(cam.modelview).T.reshape(-1)),
+             f"{len(prims)} {sum(len(idx) for _, _, idx in prims)}"]
+    for mat, mode, idx in prims:
+        lines.append(f"{mat} {mode} {len(idx)}")
+        lines += [" ".join(repr(float(x)) for x in (*mesh.positions[i], *mesh.normals[i]))
+                  for i in idx]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_c_header_draws_through_osmesa_as_the_model_renders(tmp_path):
+    gcc, gxx = shutil.which("gcc"), shutil.which("g++")
+    _need(gcc is not None and gxx is not None, "gcc and g++ are needed to compile the header")
+    probe = tmp_path / "probe.c"
+    probe.write_text("#include <GL/osmesa.h>\nint main(void) { return 0; }\n")
+    r = subprocess.run([gcc, str(probe), "-lOSMesa", "-o", str(tmp_path / "probe")],
+                       capture_output=True, text=True)
+    _need(r.returncode == 0, "OSMesa headers or library missing (apt-get install "
+          f"libosmesa6-dev): {r.stderr.strip()[:200]}")
+
+    scene_path = _write_scene(tmp_path)
+    header = export(scene_path, "c", tmp_path / "lighting.h")
+    text = header.read_text()
+    for decl in ("#include <GL/gl.h>", "#ifndef CALIB_LIGHTING_H",
+                 "static const GLfloat STEEL_BEAM_DIFFUSE[4] = { 0.6f, 0.15f, 0.1f, 1.0f };",
+                 "static const GLfloat M_2X4_SHININESS = 10.0f;", "PANEL_BACK_SHININESS = 64.0f",
+                 "enum calib_material {", "CALIB_STEEL_BEAM,", "CALIB_M_2X4,", "CALIB_PANEL\n",
+                 "glDisable(GL_LIGHT2);", "glPushMatrix();", "glLoadIdentity();"):
+        assert decl in text, decl
+
+    strict_c = [gcc, "-std=c89", "-pedantic", "-Wall", "-Wextra", "-Werror", "-I", str(tmp_path)]
+    strict_cxx = [gxx, "-x", "c++", "-pedantic", "-Wall", "-Wextra", "-Werror", "-I",
+                  str(tmp_path)]
+    _compile(strict_c + [str(C_DIR / "draw_scene.c"), "-o", "draw", "-lOSMesa"], tmp_path)
+    _compile(strict_c + ["-c", str(C_DIR / "header_only.c"), "-o", "header_only.o"], tmp_path)
+    for src in ("draw_scene.c", "header_only.c"):
+        _compile(strict_cxx + ["-fsyntax-only", str(C_DIR / src)], tmp_path)
+
+    scene = load_scene(scene_path)
+    _geometry(scene, tmp_path / "geometry.txt")
+    r = subprocess.run([str(tmp_path / "draw"), "geometry.txt", "out.rgba"], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    raw = np.fromfile(tmp_path / "out.rgba", np.uint8)
+    img = raw.reshape(scene.height, scene.width, 4)[::-1, :, :3]
+
+    ours = to_uint8(render(scene))
+    diff = np.abs(img.astype(int) - ours.astype(int)).max(axis=-1)
+    assert (diff <= 1).mean() >= 0.995, f"{(diff <= 1).mean():.4%} of pixels within 1/255"
+    drawn = np.any(img != np.rint(np.asarray(scene.background) * 255).astype(np.uint8), -1)
+    assert drawn.mean() > 0.5           # the objects fill the view: the check compares them
+    back = ours[10:40, 8:40]            # the far-left panel shows its back material (blue)
+    assert np.median(back[..., 2]) > np.median(back[..., 1])
+
+
+# -------------------------------------------------------------------------------- round trips
+@pytest.mark.parametrize("fmt", ["toml", "json"])
+def test_table_round_trip_is_bit_exact(tmp_path, fmt):
+    scene_path = _write_scene(tmp_path)
+    out = export(scene_path, fmt, tmp_path / f"table.{fmt}")
+    table = load_table(out)
+    scene = load_scene(scene_path)
+    _assert_same_lighting(table, scene.lighting_for(0))
+    rebuilt = materials_from_table(table)
+    for name, m in scene.lighting.materials.items():
+        for f in FIELDS["material"]:
+            assert np.array_equal(_bits(getattr(rebuilt[name], f.name)), _bits(getattr(m, f.name)))
+    assert table["schema"] == 1
+    assert table["source"]["scene"] == str(scene_path)
+    assert len(table["source"]["sha256"]) == 64
+    assert table["fit"]["status"] == "successful" and table["fit"]["steps"] == 12
+    assert table["fit"]["targets"] == [{"path": "target.png", "sha256": "ab12"}]
+    assert table["fit"]["image_errors"]["ssim"] == 0.998
+    p = table["parameters"]["materials.steel-beam.diffuse"]
+    assert p["stderr"] == [0.001, 0.0015, 0.002] and p["identified"] == [True, True, False]
+    assert table["parameters"]["lights[0].spot_cutoff"]["ci_high"] == [40.5]
+    assert [light["path"] for light in table["lights"]] == ["lights[0]", "lights[1]", "lights[2]"]
+
+
+def test_rig_lights_follow_the_view(tmp_path):
+    text = SCENE.replace("[[lights]]\nframe = \"world\"", "[rig]\npreset = \"thesis\"\n"
+                         "view_scale = 2.0\n\n[[lights]]\nframe = \"world\"", 1)
+    text += '\n[[views]]\neye = [4.0, 2.0, 3.0]\n\n[[views]]\neye = [-3.0, 1.0, 4.0]\n'
+    scene_path = _write_scene(tmp_path, text)
+    scene = load_scene(scene_path)
+    t0, t1 = build_table(scene_path, 0), build_table(scene_path, 1)
+    _assert_same_lighting(t0, scene.lighting_for(0))
+    _assert_same_lighting(t1, scene.lighting_for(1))
+    assert t0["lights"][0]["position"] != t1["lights"][0]["position"]
+    assert [light["path"] for light in t0["lights"]][4:6] == ["rig", "lights[5]"]
+    assert np.float32(t0["rig"]["attenuation"]) == np.float32(scene.rig.atten())
+    assert np.float32(t0["rig"]["attenuation"]) == np.float32(2.0 ** (-1 / 3))  # S > 1: S^(-1/3)
+    with pytest.raises(TableError, match="2 view"):
+        build_table(scene_path, 2)
+
+
+def test_csv_parses_back_to_the_same_numbers(tmp_path):
+    scene_path = _write_scene(tmp_path)
+    out = export(scene_path, "csv", tmp_path / "table.csv")
+    with open(out, newline="") as f:
+        rows = list(csv.DictReader(f))
+    lighting = load_scene(scene_path).lighting_for(0)
+    by = {(r["kind"], r["name"]): r for r in rows}
+    for name, m in lighting.materials.items():
+        for kind, side in (("material", m), ("back_material", m.back)):
+            if side is None:
+                assert (kind, name) not in by
+                continue
+            for f in FIELDS["material"]:
+                got = [np.float32(by[kind, name][c]) for c in f.columns()]
+                assert np.array_equal(_bits(got), _bits(getattr(side, f.name))), (name, f.name)
+    for i, light in enumerate(lighting.lights):
+        row = by["light", f"GL_LIGHT{i}"]
+        assert row["enabled"] == str(light.enabled).lower() and row["frame"] == light.frame
+        for f in (f for f in FIELDS["light"] if f.numeric):
+            got = [np.float32(row[c]) for c in f.columns()]
+            assert np.array_equal(_bits(got), _bits(getattr(light, f.name)))
+    steel = by["material", "steel-beam"]
+    assert [float(steel[f"diffuse_{c}_stderr"]) for c in "rgb"] == [0.001, 0.0015, 0.002]
+    assert "diffuse_a_stderr" not in steel and "ambient_r_stderr" not in steel
+    assert by["material", "panel"]["diffuse_r_stderr"] == ""
+    assert float(by["light", "GL_LIGHT0"]["spot_cutoff_stderr"]) == 0.25
+
+
+def test_markdown_shows_values_and_uncertainties(tmp_path):
+    scene_path = _write_scene(tmp_path)
+    text = export(scene_path, "md", tmp_path / "table.md").read_text()
+    assert "## Materials" in text and "## Lights" in text and "## Light model" in text
+    assert "| steel-beam | 0.3 0.1 0.1 1.0 | 0.6 0.15 0.1 1.0 | 0.001 0.0015 n.i. – |" in text
+    assert "| panel (back) |" in text and "status successful" in text and "ssim 0.998" in text
+    header = next(line for line in text.splitlines() if line.startswith("| name | enabled"))
+    assert "| spot_cutoff | ± |" in header
+
+
+def test_scene_without_fit_exports_values_only(tmp_path):
+    scene_path = _write_scene(tmp_path, SCENE[:SCENE.index("[fit]")])
+    table = build_table(scene_path)
+    assert "fit" not in table and "parameters" not in table
+    assert "_stderr" not in dumps(table, "csv") and "±" not in dumps(table, "md")
+    assert "Fitted from" not in dumps(table, "c")
+
+
+# ---------------------------------------------------------------------------------- bad input
+def test_unknown_fit_schema_names_file_and_versions(tmp_path):
+    scene_path = _write_scene(tmp_path, SCENE.replace("schema = 1", "schema = 99"))
+    with pytest.raises(TableError) as e:
+        build_table(scene_path)
+    assert str(scene_path) in str(e.value) and "99" in str(e.value)
+    assert "supported versions: 1" in str(e.value)
+    assert not (tmp_path / "out.h").exists()
+
+
+def test_unknown_table_schema_is_refused(tmp_path):
+    scene_path = _write_scene(tmp_path)
+    for fmt in ("json", "toml"):
+        out = export(scene_path, fmt, tmp_path / f"t.{fmt}")
+        out.write_text(out.read_text().replace('"schema": 1', '"schema": 7')
+                       .replace("schema = 1", "schema = 7"))
+        with pytest.raises(TableError, match=r"t\.%s.*schema = 7.*supported versions: 1" % fmt):
+            load_table(out)
+
+
+def test_material_names_map_to_c_identifiers_by_the_documented_rule():
+    assert c_name("steel-beam") == "STEEL_BEAM"
+    assert c_name("2x4") == "M_2X4"
+    assert c_name("gl") == "M_GL" and c_name("glass") == "GLASS"
+    assert c_name("--a  b--") == "A_B" and c_name("é") == "M"
+    with pytest.raises(ExportError, match="'a-b' and 'a_b' both map to the C name A_B"):
+        c_names(["a-b", "a_b"])
+    with pytest.raises(ExportError, match="'Steel' and 'steel'"):
+        c_names(["Steel", "steel"])
+
+
+def test_generated_identifier_collision_is_an_error(tmp_path):
+    text = SCENE.replace("[materials.2x4]", "[materials.panel_back]\n\n[materials.2x4]")
+    scene_path = _write_scene(tmp_path, text)
+    with pytest.raises(ExportError, match="PANEL_BACK_AMBIENT.*'panel_back'.*'panel'"):
+        export(scene_path, "c", tmp_path / "x.h")
+    assert not (tmp_path / "x.h").exists()
+
+
+def test_unwritable_paths_are_clear_errors_and_write_nothing(tmp_path):
+    scene_path = _write_scene(tmp_path)
+    with pytest.raises(OutputError, match="cannot write"):
+        export(scene_path, "json", tmp_path / "missing" / "t.json")
+    assert not (tmp_path / "missing").exists()
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(OutputError, match="afile"):
+        export(scene_path, "json", tmp_path / "afile" / "t.json")
+    (tmp_path / "adir").mkdir()
+    with pytest.raises(OutputError, match="adir"):
+        export(scene_path, "json", tmp_path / "adir", force=True)
+    assert (tmp_path / "adir").is_dir() and not list((tmp_path / "adir").iterdir())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["adir", "afile", "fitted.toml",
+                                                         "panels.obj"]
+
+
+def test_read_only_folder_is_a_clear_error(tmp_path, monkeypatch):
+    scene_path = _write_scene(tmp_path)
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    if hasattr(os, "geteuid") and os.geteuid() == 0:   # root writes anyway: refuse as for a user
+        import calib.io
+
+        def refuse(*args, **kwargs):
+            raise PermissionError(13, "Permission denied")
+
+        monkeypatch.setattr(calib.io.tempfile, "mkstemp", refuse)
+    try:
+        with pytest.raises(OutputError, match=r"ro/t\.csv: cannot write here \(Permission denied"):
+            export(scene_path, "csv", ro / "t.csv")
+        assert not list(ro.iterdir())
+    finally:
+        ro.chmod(0o755)
+
+
+def _calib(capsys, monkeypatch, *args) -> tuple[int, str]:
+    """`calib ARGS` in this process (without touching the JAX compilation cache settings)."""
+    import calib.cli
+
+    monkeypatch.setattr(calib.cli, "_jax_cache", lambda: None)
+    code = calib.cli.main([str(a) for a in args])
+    return code, capsys.readouterr().err
+
+
+def test_cli_existing_file_needs_force(tmp_path, capsys, monkeypatch):
+    scene_path = _write_scene(tmp_path)
+    out = tmp_path / "lighting.h"
+    out.write_text("old header\n")
+    code, err = _calib(capsys, monkeypatch, "export", scene_path, "--format", "c", "-o", out)
+    assert code == 2 and "exists; pass --force" in err
+    assert out.read_text() == "old header\n"
+    code, err = _calib(capsys, monkeypatch, "export", scene_path, "--format", "c", "-o", out,
+                       "--force")
+    assert code == 0, err
+    assert "calib_apply_material" in out.read_text()
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_cli_errors_exit_2_and_write_nothing(tmp_path, capsys, monkeypatch):
+    bad = _write_scene(tmp_path, SCENE.replace("schema = 1", "schema = 99"), "bad.toml")
+    code, err = _calib(capsys, monkeypatch, "export", bad, "--format", "json", "-o",
+                       tmp_path / "t.json")
+    assert code == 2 and "bad.toml" in err and "supported versions: 1" in err
+    good = _write_scene(tmp_path)
+    code, err = _calib(capsys, monkeypatch, "export", good, "--format", "md", "-o",
+                       tmp_path / "t.md", "--view", "3")
+    assert code == 2 and "--view 3" in err and "1 view(s)" in err
+    code, err = _calib(capsys, monkeypatch, "export", good, "--format", "csv", "-o",
+                       tmp_path / "no" / "t.csv")
+    assert code == 2 and "cannot write" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml", "fitted.toml",
+                                                         "panels.obj"]
