@@ -26,11 +26,12 @@ import json
 import re
 from pathlib import Path
 
+import numpy as np
 import tomli_w
 
 from .io import OutputError, atomic_write
-from .presets import (FIELDS, SCHEMA, Field, TableError, build_table, f32_repr,  # noqa: F401
-                      load_table)
+from .presets import (FIELDS, SCHEMA, Field, TableError, build_table, f32_float,  # noqa: F401
+                      f32_repr, load_table)
 
 FORMATS = ("c", "toml", "json", "csv", "md")
 _ROW_KIND = {"light_model": "light_model", "material": "material", "back_material": "material",
@@ -82,7 +83,7 @@ def _cells(v, f: Field) -> list[str]:
 
 
 def _err(x, identified) -> str:
-    return "" if x is None else (f"{float(x):.2g}" if identified else "n.i.")
+    return "–" if x is None else (f"{float(x):.2g}" if identified else "n.i.")
 
 
 def _columns(table: dict, rows) -> tuple[list[dict], list[str]]:
@@ -108,8 +109,9 @@ def _columns(table: dict, rows) -> tuple[list[dict], list[str]]:
 
 
 def to_csv(table: dict) -> str:
-    """One row per light model, material (and back material), rig and light; one column per
-    component (`diffuse_r`..`diffuse_a`), `<column>_stderr` beside each fitted one."""
+    """One row per material (and back material), light, light model and rig, told apart by
+    the `kind` column; one column per component (`diffuse_r`..`diffuse_a`, empty where a kind
+    has no such constant), `<column>_stderr` beside each column the fit gave a stderr for."""
     cells, order = _columns(table, _rows(table))
     buf = io.StringIO()
     writer = csv.DictWriter(buf, order, lineterminator="\n")
@@ -133,7 +135,8 @@ def to_md(table: dict) -> str:
         out.append(f"- fit of `{fit.get('scene', '?')}` by calib {fit.get('toolkit', '?')} on "
                    f"{fit.get('date', '?')}: status {fit.get('status', '?')}, "
                    f"{fit.get('steps', '?')} steps, loss {fit.get('loss', '?')}")
-        errors = ", ".join(f"{k} {v:.4g}" for k, v in fit.get("image_errors", {}).items())
+        errors = ", ".join(f"{k} {v:.4g}" if isinstance(v, (int, float)) else f"{k} {v}"
+                           for k, v in fit.get("image_errors", {}).items())
         out += [f"- image errors: {errors}"] if errors else []
         out += [f"- target `{t.get('path')}` sha256 `{t.get('sha256')}`"
                 for t in fit.get("targets", [])]
@@ -144,33 +147,46 @@ def to_md(table: dict) -> str:
         if not sel:
             continue
         fields = FIELDS[_ROW_KIND[kinds[0]]]
-        header, lines = ["name"], []
+        header, lines = ["name"] + [h for f in fields for h in (f.name, "±")], []
         for kind, name, path, vals in sel:
             line = [f"{name} (back)" if kind == "back_material" else
                     f"{name} ({vals['path']})" if kind == "light" else name]
-            for f in fields:
+            for f in fields:         # a value column, then its ± column (empty unless fitted)
                 unc = _uncertainty(table, f"{path}.{f.name}", f)
                 line.append(" ".join(_cells(vals[f.name], f)) if f.name in vals else "")
-                line.append("" if unc is None else " ".join(
-                    _err(x, ok) or "–" for x, ok in zip(*unc)))
-            lines.append(line)
-        keep = [i for i in range(len(lines[0])) if i == 0 or i % 2 == 1
+                line.append("" if unc is None else " ".join(map(_err, *unc)))
+            lines.append([c.replace("|", "\\|") for c in line])
+        keep = [i for i in range(len(header)) if header[i] != "±"
                 or any(line[i] for line in lines)]
-        for f in fields:
-            header += [f.name, "±"]
         out += ["", f"## {title}", "", *("| " + " | ".join(r[i] for i in keep) + " |"
                                           for r in [header, ["---"] * len(header)] + lines)]
     return "\n".join(out) + "\n"
 
 
+def _plain(obj):
+    """`obj` with float32 arrays and scalars (a `load_table` result) as short Python floats."""
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in obj]
+    return f32_float(obj) if isinstance(obj, np.floating) else obj
+
+
+_NUMBER_ARRAY = re.compile(r"\[\n((?:[ ]+(?:[-+0-9.eE]+|true|false),\n)+)[ ]*\]")
+
+
 def to_toml(table: dict) -> str:
-    """The document as TOML (tomli_w), with a comment line saying what it is."""
-    return f"# calib parameter table, schema {SCHEMA}\n" + tomli_w.dumps(table)
+    """The document as TOML (tomli_w), with a comment line saying what it is; arrays of numbers
+    or booleans on one line (`diffuse = [0.6, 0.15, 0.1, 1.0]`)."""
+    text = tomli_w.dumps(_plain(table))
+    text = _NUMBER_ARRAY.sub(lambda m: "[" + ", ".join(
+        item.strip().rstrip(",") for item in m.group(1).splitlines()) + "]", text)
+    return f"# calib parameter table, schema {SCHEMA}\n" + text
 
 
 def to_json(table: dict) -> str:
     """The document as JSON, indented."""
-    return json.dumps(table, indent=2) + "\n"
+    return json.dumps(_plain(table), indent=2) + "\n"
 
 
 def dumps(table: dict, fmt: str, guard: str = "CALIB_PARAMETERS_H") -> str:

@@ -27,6 +27,9 @@ def atomic_write(path, data: bytes | str, force: bool = True) -> Path:
     except OSError as e:
         raise OutputError(f"{path}: cannot write here ({e.strerror})") from None
     try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, (path.stat().st_mode & 0o777) if path.exists() else 0o666 & ~umask)
         with os.fdopen(fd, "wb") as f:
             f.write(raw)
             f.flush()

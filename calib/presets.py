@@ -243,8 +243,10 @@ def read_fit(path) -> dict | None:
         raise TableError(f"{path}: [fit] must be a table")
     if fit.get("schema") not in FIT_SCHEMAS or isinstance(fit.get("schema"), bool):
         raise _schema_error(path, "[fit].", fit.get("schema"), FIT_SCHEMAS)
-    params = {}
-    for name, entry in fit.get("parameters", {}).items():
+    params, entries = {}, fit.get("parameters", {})
+    if not isinstance(entries, dict):
+        raise TableError(f"{path}: [fit.parameters] must be a table of parameter paths")
+    for name, entry in entries.items():
         bad = set(entry) - set(UNCERTAINTY) if isinstance(entry, dict) else {"(not a table)"}
         if bad or "value" not in entry:
             raise TableError(f"{path}: [fit.parameters.{name!r}] needs 'value' and may have "

@@ -297,6 +297,17 @@ def test_table_round_trip_is_bit_exact(tmp_path, fmt):
     assert [light["path"] for light in table["lights"]] == ["lights[0]", "lights[1]", "lights[2]"]
 
 
+@pytest.mark.parametrize("fmt", ["toml", "json"])
+def test_loaded_table_writes_every_format_as_the_original(tmp_path, fmt):
+    """A table read back converts to any format exactly as the table it was written from."""
+    table = build_table(_write_scene(tmp_path))
+    path = tmp_path / f"table.{fmt}"
+    path.write_text(dumps(table, fmt))
+    loaded = load_table(path)
+    for out in ("c", "toml", "json", "csv", "md"):
+        assert dumps(loaded, out) == dumps(table, out), out
+
+
 def test_rig_lights_follow_the_view(tmp_path):
     text = SCENE.replace("[[lights]]\nframe = \"world\"", "[rig]\npreset = \"thesis\"\n"
                          "view_scale = 2.0\n\n[[lights]]\nframe = \"world\"", 1)
