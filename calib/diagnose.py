@@ -25,6 +25,7 @@ import numpy as np
 from model.render import image, to_uint8
 
 from .color import delta_e_2000_srgb
+from .fit import rows
 from .residual import view_lighting
 
 Z95 = 1.959963984540054
@@ -50,9 +51,12 @@ class Diagnosis:
     views: list
 
 
+_jacobian = jax.jit(jax.jacfwd(rows, argnums=1), static_argnums=0)
+
+
 def jacobian(problem, values) -> np.ndarray:
-    """(rows, n) Jacobian of the residual in physical units, float64."""
-    return np.asarray(jax.jacfwd(problem.residual)(jnp.asarray(values, problem.dtype)))
+    """(rows, n) Jacobian of the residual in physical units."""
+    return np.asarray(_jacobian(problem.config, jnp.asarray(values, problem.dtype), problem.data))
 
 
 def identifiability(J: np.ndarray, labels: list, rtol: float = 1e-6):

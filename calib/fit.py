@@ -45,6 +45,32 @@ class FitWarning(UserWarning):
     """Fitting goes on, but the result deserves a look (e.g. many saturated pixels)."""
 
 
+@dataclass(frozen=True)
+class Config:
+    """The static part of a fit (hashable): what is free and how the residual is formed."""
+
+    groups: tuple
+    loss: str
+    reduce: bool
+    dtype: str
+
+
+def rows(config: Config, values: jax.Array, data) -> jax.Array:
+    """The residual vector for physical `values` (n,); data = (views, base State, prior)."""
+    views, base, prior = data
+    dtype = jnp.dtype(config.dtype)
+    state = Params(base, config.groups).state(values)
+    parts = [reduced_rows(v, state, dtype) if config.reduce else
+             full_rows(v, state, dtype, config.loss) for v in views]
+    if prior is not None:
+        mean, sw = prior
+        parts.append(sw * (values - mean))
+    return jnp.concatenate(parts)
+
+
+_rows_jit = jax.jit(rows, static_argnums=0)
+
+
 @dataclass(frozen=True, eq=False)
 class Problem:
     """A prepared fit. views: per-view data (pytrees); targets/counted: (H, W, 3) / (H, W) per
@@ -64,24 +90,32 @@ class Problem:
     def n_values(self) -> int:
         return sum(v.n_values for v in self.views)
 
-    def rows(self, values: jax.Array, views) -> jax.Array:
-        """The residual vector for physical `values` (n,)."""
-        state = self.params.state(values)
-        parts = [reduced_rows(v, state, self.dtype) if self.reduce else
-                 full_rows(v, state, self.dtype, self.loss) for v in views]
-        if self.prior is not None:
-            mean, sw = self.prior
-            parts.append(jnp.asarray(sw, self.dtype) * (values - jnp.asarray(mean, self.dtype)))
-        return jnp.concatenate(parts)
+    @property
+    def config(self) -> Config:
+        return Config(self.params.groups, self.loss, self.reduce, jnp.dtype(self.dtype).name)
+
+    @property
+    def data(self):
+        """The arrays of the fit, passed to compiled code as arguments (not constants)."""
+        prior = None if self.prior is None else tuple(jnp.asarray(a, self.dtype) for a in self.prior)
+        return self.views, self.params.base, prior
 
     def residual(self, values) -> jax.Array:
-        """rows() with this problem's own view data (for diagnostics outside the solver)."""
-        return self.rows(jnp.asarray(values, self.dtype), self.views)
+        """The residual vector at physical `values` (for diagnostics outside the solver)."""
+        return _rows_jit(self.config, jnp.asarray(values, self.dtype), self.data)
 
     def cost(self, values) -> float:
         """Σ r² of the full quadratic cost (reduction constants added back)."""
         r = np.asarray(self.residual(values))
         return float(r @ r + (sum(v.const for v in self.views) if self.reduce else 0.0))
+
+    def with_targets(self, targets) -> "Problem":
+        """The same fit on other target images (per view, (H, W, 3)): only data changes, so a
+        compiled solve is reused."""
+        views = tuple(prepare_view(v.geometry, v.eye, v.center, v.key, np.asarray(t), c, v.weight)
+                      for v, t, c in zip(self.views, targets, self.counted))
+        return Problem(self.scene, self.params, views, tuple(map(np.asarray, targets)),
+                       self.counted, self.loss, self.reduce, self.dtype, self.prior)
 
 
 def _generic(params: Params, state: State) -> frozenset:
@@ -173,7 +207,8 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
         cam = view.camera
         key = lighting_key(resolve_lighting(state.lighting, state.rig, cam.eye, cam.center), generic)
         mask = _load_mask(scene, i, masks)
-        data = prepare_view(geometry, cam, key, target_images[i], mask, view.weight)
+        data = prepare_view(geometry, cam.eye, cam.center, key, target_images[i], mask,
+                            view.weight)
         if len(data.sel) == 0:
             raise FitError(f"views[{i}]: no counted pixel shows the scene (mask and geometry "
                            "do not overlap)")
@@ -213,35 +248,61 @@ class FitResult:
     history: list = field(default_factory=list)
 
 
-def solve(problem: Problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-8,
-          atol: float = 1e-10, start=None, progress=None) -> FitResult:
-    """Run the fit. `start`: physical start values (default: the scene's); `progress`: a
-    callable receiving the cost at every residual evaluation (e.g. to update a progress bar)."""
-    if solver not in SOLVERS:
-        raise FitError(f"solver {solver!r}; valid: {', '.join(SOLVERS)}")
-    params, dtype = problem.params, problem.dtype
-    u0 = params.u_of(params.start_values() if start is None else np.asarray(start, np.float64))
-    u0 = jnp.asarray(u0, dtype)
-    history = []
+_COMPILED: dict = {}
+_PROGRESS: list = []
 
-    def fn(u, views):
-        r = problem.rows(params.values(u), views)
-        if progress is not None:
-            jax.debug.callback(lambda c: (history.append(float(c)), progress(float(c))),
-                               jnp.sum(r * r))
+
+def _report_progress(cost) -> None:
+    if _PROGRESS:
+        _PROGRESS[-1](float(cost))
+
+
+def _runner(config: Config, solver: str, max_steps: int, rtol: float, atol: float,
+            progress: bool):
+    def fn(u, data):
+        r = rows(config, Params(data[1], config.groups).values(u), data)
+        if progress:
+            jax.debug.callback(_report_progress, jnp.sum(r * r))
         return r
 
     opt = SOLVERS[solver](rtol, atol)
-    def run_solver(u, views):
-        sol = optx.least_squares(fn, opt, u, args=views, max_steps=max_steps, throw=False)
+
+    def run(u, data):
+        sol = optx.least_squares(fn, opt, u, args=data, max_steps=max_steps, throw=False)
         return sol.value, sol.result, sol.stats["num_steps"]
 
-    run = jax.jit(run_solver)
+    return jax.jit(run)
+
+
+def solve(problem: Problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-8,
+          atol: float = 1e-10, start=None, progress=None) -> FitResult:
+    """Run the fit. `start`: physical start values (default: the scene's); `progress`: a
+    callable receiving the cost at every residual evaluation (e.g. to update a progress bar).
+
+    The compiled solve is kept per static configuration and argument shapes: fitting other
+    targets of the same scene (`Problem.with_targets`) compiles nothing (compile_s = 0)."""
+    if solver not in SOLVERS:
+        raise FitError(f"solver {solver!r}; valid: {', '.join(SOLVERS)}")
+    params, dtype = problem.params, problem.dtype
+    u0 = jnp.asarray(params.u_of(params.start_values() if start is None else
+                                 np.asarray(start, np.float64)), dtype)
+    data = problem.data
+    leaves, treedef = jax.tree_util.tree_flatten((u0, data))
+    key = (problem.config, solver, max_steps, rtol, atol, progress is not None, treedef,
+           tuple((np.shape(x), np.result_type(x).name) for x in leaves))
     t0 = time.perf_counter()
-    compiled = run.lower(u0, problem.views).compile()
+    if key not in _COMPILED:
+        _COMPILED[key] = _runner(*key[:6]).lower(u0, data).compile()
     t1 = time.perf_counter()
-    u, result, steps = compiled(u0, problem.views)
-    jax.block_until_ready(u)
+    history = []
+    if progress is not None:
+        _PROGRESS.append(lambda c: (history.append(c), progress(c)))
+    try:
+        u, result, steps = _COMPILED[key](u0, data)
+        jax.block_until_ready(u)
+    finally:
+        if progress is not None:
+            _PROGRESS.pop()
     t2 = time.perf_counter()
     values = np.asarray(params.values(u))
     ok = result == optx.RESULTS.successful

@@ -57,9 +57,10 @@ class ViewData(eqx.Module):
     n_values: int = eqx.field(static=True)
 
 
-def prepare_view(geometry: ViewGeometry, camera, key: LightingKey, target: np.ndarray,
+def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: np.ndarray,
                  mask: np.ndarray | None, weight: float = 1.0) -> ViewData:
-    """Sufficient statistics of `target` (H, W, 3) over the counted pixels of one view."""
+    """Sufficient statistics of `target` (H, W, 3) over the counted pixels of one view seen
+    from `eye` looking at `center` (where the rig's lights go)."""
     frags = geometry.frags
     H, W = frags.height, frags.width
     counted = np.ones((H, W), bool) if mask is None else np.asarray(mask, bool)
@@ -96,7 +97,7 @@ def prepare_view(geometry: ViewGeometry, camera, key: LightingKey, target: np.nd
         corner = frags.vertex[_first_index(tri, slots, sel)]
     const += float(np.sum(w[:, None] * y ** 2) - np.sum(d ** 2))
     front = frags.front[slots]
-    return ViewData(geometry, tuple(camera.eye), tuple(camera.center), key, sel, y, np.sqrt(w),
+    return ViewData(geometry, tuple(eye), tuple(center), key, sel, y, np.sqrt(w),
                     A, d, corner, front, const, int(counted.sum()) * 3)
 
 

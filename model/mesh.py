@@ -67,7 +67,8 @@ def merge(meshes: list[Mesh], names: tuple[str, ...]) -> Mesh:
 # ---------------------------------------------------------------------------------------------
 # Vertex normals (seed section 2.4.2, Figure 2.2), building meshes from polygons, OBJ files.
 
-_PAIR_CHUNK = 1 << 20       # (corner, incident normal) pairs handled at once by _corner_normals
+_PAIR_CHUNK = 1 << 20       # pairs of face-normal groups compared at once by _crease_sums
+_DENSE = 512               # groups at one vertex above which _crease_sums uses matrix products
 
 
 def _flatten(faces) -> tuple[np.ndarray, np.ndarray]:
@@ -103,47 +104,67 @@ def face_normals(positions: np.ndarray, corners: np.ndarray, offsets: np.ndarray
     return np.where(ok[:, None], n / np.where(ok, length, 1.0)[:, None], 0.0)
 
 
+def _crease_sums(vertex: np.ndarray, direction: np.ndarray, total: np.ndarray,
+                 cos_crease: float) -> np.ndarray:
+    """(G, 3) for each group g (groups sorted by `vertex` (G,), unit `direction` (G, 3), normal
+    sum `total` (G, 3)): the sum of `total` over the groups h of its vertex with
+    direction_g · direction_h ≥ cos_crease. Pairs of groups are formed in chunks of about
+    _PAIR_CHUNK; a vertex of more than _DENSE groups is done alone by blocked matrix products."""
+    out = np.zeros_like(total)
+    start = np.searchsorted(vertex, vertex, "left")
+    count = np.searchsorted(vertex, vertex, "right") - start
+    dense = count > _DENSE
+    for v in np.unique(vertex[dense]):                     # few: each has > _DENSE groups
+        lo, hi = np.searchsorted(vertex, [v, v + 1])
+        rows = max(1, 4 * _PAIR_CHUNK // (hi - lo))
+        for r in range(lo, hi, rows):
+            take = direction[r:r + rows] @ direction[lo:hi].T >= cos_crease
+            out[r:r + rows] = take.astype(np.float64) @ total[lo:hi]
+    count = np.where(dense, 0, count)
+    ends = np.cumsum(count)
+    g0 = 0
+    while g0 < len(vertex):
+        g1 = max(int(np.searchsorted(ends, ends[g0] - count[g0] + _PAIR_CHUNK, "right")), g0 + 1)
+        cnt = count[g0:g1]
+        local = np.repeat(np.arange(g1 - g0), cnt)
+        h = start[g0:g1][local] + np.arange(len(local)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        take = np.sum(direction[g0:g1][local] * direction[h], axis=1) >= cos_crease
+        for k in range(3):
+            out[g0:g1, k] += np.bincount(local, total[h, k] * take, g1 - g0)
+        g0 = g1
+    return out
+
+
 def _corner_normals(positions: np.ndarray, corners: np.ndarray, offsets: np.ndarray,
                     crease_angle_deg: float) -> np.ndarray:
     """(C, 3) normal of each corner: the normalized sum of the unit normals of the faces around
     its vertex that are within `crease_angle_deg` of its own face (every non-degenerate face
-    around it for a corner of a zero-area face); zero where no face contributes."""
+    around it for a corner of a zero-area face); zero where no face contributes.
+
+    Faces around a vertex with equal normals (a flat fan, a planar region) form one group, so
+    the work is Σ_v u_v² over the u_v distinct face normals at each vertex v."""
     if not 0.0 <= crease_angle_deg <= 180.0:
         raise ValueError(f"crease_angle_deg must be in [0, 180], got {crease_angle_deg}")
     n_face = len(offsets) - 1
-    out = np.zeros((len(corners), 3))
     if n_face == 0:
-        return out
+        return np.zeros((len(corners), 3))
     fn = face_normals(positions, corners, offsets)
     face_of = np.repeat(np.arange(n_face), np.diff(offsets))
-    # each face counts once around a vertex, degenerate faces not at all
-    key = np.unique(corners * n_face + face_of)
+    # incidences (vertex, face): each face counts once around a vertex
+    key, corner_inc = np.unique(corners * n_face + face_of, return_inverse=True)
     inc_v, inc_f = key // n_face, key % n_face
-    live = np.any(fn[inc_f] != 0.0, axis=1)
-    inc_v, inc_f = inc_v[live], inc_f[live]
-    # faces of equal normal around a vertex (a fan center, a flat region) form one group
     quant = np.round(fn[inc_f] * 1e9).astype(np.int64)
-    groups, inv = np.unique(np.column_stack([inc_v, quant]), axis=0, return_inverse=True)
-    inv = inv.reshape(-1)
-    g_sum = np.stack([np.bincount(inv, fn[inc_f][:, k], len(groups)) for k in range(3)], 1)
-    g_dir = g_sum / np.maximum(np.linalg.norm(g_sum, axis=1, keepdims=True), 1e-300)
-    g_start = np.searchsorted(groups[:, 0], np.arange(len(positions)), "left")
-    g_count = np.searchsorted(groups[:, 0], np.arange(len(positions)), "right") - g_start
-    cos_crease = np.cos(np.radians(crease_angle_deg)) - 1e-9
-    count = g_count[corners]
-    ends = np.cumsum(count)
-    c0 = 0
-    while c0 < len(corners):        # chunks of about _PAIR_CHUNK pairs, not one step per vertex
-        c1 = max(int(np.searchsorted(ends, ends[c0] - count[c0] + _PAIR_CHUNK, "right")), c0 + 1)
-        cnt = count[c0:c1]
-        local = np.repeat(np.arange(c1 - c0), cnt)
-        within = np.arange(len(local)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-        g = g_start[corners[c0:c1]][local] + within
-        own = fn[face_of[c0:c1]][local]
-        take = (np.sum(own * g_dir[g], axis=1) >= cos_crease) | ~np.any(own != 0.0, axis=1)
-        for k in range(3):
-            out[c0:c1, k] = np.bincount(local, g_sum[g, k] * take, c1 - c0)
-        c0 = c1
+    groups, inc_group = np.unique(np.column_stack([inc_v, quant]), axis=0, return_inverse=True)
+    inc_group = inc_group.reshape(-1)
+    total = np.stack([np.bincount(inc_group, fn[inc_f][:, k], len(groups)) for k in range(3)], 1)
+    live = np.any(total != 0.0, axis=1)                    # the zero group: degenerate faces
+    direction = total / np.where(live, np.linalg.norm(total, axis=1), 1.0)[:, None]
+    sums = _crease_sums(groups[:, 0], direction, total,
+                        np.cos(np.radians(crease_angle_deg)) - 1e-9)
+    around = np.stack([np.bincount(groups[:, 0], total[:, k], len(positions))
+                       for k in range(3)], 1)              # all faces of a vertex
+    sums = np.where(live[:, None], sums, around[groups[:, 0]])
+    out = sums[inc_group[corner_inc.reshape(-1)]]
     length = np.linalg.norm(out, axis=1, keepdims=True)
     return np.where(length > 1e-12, out / np.where(length > 1e-12, length, 1.0), 0.0)
 

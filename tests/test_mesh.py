@@ -92,6 +92,48 @@ def test_degenerate_faces_give_no_nan():
     assert np.all(np.isfinite(face_normals(np.zeros((3, 3)), np.arange(3), np.array([0, 3]))))
 
 
+def reference_normals(v, faces, crease):
+    """The definition, one corner at a time (unit Newell normals, each face once per vertex)."""
+    v = np.asarray(v, float)
+    fn = face_normals(v, np.concatenate(faces), np.cumsum([0] + [len(f) for f in faces]))
+    cos = np.cos(np.radians(crease)) - 1e-9
+    out = []
+    for f, face in enumerate(faces):
+        rows = []
+        for i in face:
+            around = [g for g in range(len(faces)) if i in faces[g] and np.any(fn[g] != 0)]
+            own = np.any(fn[f] != 0)
+            n = sum((fn[g] for g in around if not own or fn[f] @ fn[g] >= cos), np.zeros(3))
+            rows.append(n / np.linalg.norm(n) if np.linalg.norm(n) > 1e-12 else n)
+        out.append(np.array(rows))
+    return out
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(4, 9).flatmap(lambda nv: st.tuples(
+    st.lists(st.tuples(*[st.integers(-3, 3)] * 3), min_size=nv, max_size=nv),
+    st.lists(st.lists(st.integers(0, nv - 1), min_size=3, max_size=5), min_size=1, max_size=10),
+    st.sampled_from([0.0, 10.0, 30.0, 45.0, 89.0, 120.0, 180.0]))))
+def test_normals_match_the_definition(data):
+    v, faces, crease = data
+    v = np.array(v, float) + 0.01 * np.arange(len(v))[:, None] ** 1.5    # off the lattice
+    for got, want in zip(vertex_normals(v, faces, crease), reference_normals(v, faces, crease)):
+        assert np.allclose(got, want, atol=1e-9)
+
+
+def test_many_distinct_normals_at_one_vertex():
+    k = 3000                                             # a cone: 3000 normals at its apex
+    a = 2 * np.pi * np.arange(k) / k
+    v = np.concatenate([[[0, 0, 1]], np.stack([np.cos(a), np.sin(a), 0 * a], 1)])
+    faces = np.stack([np.zeros(k, int), 1 + np.arange(k), 1 + (np.arange(k) + 1) % k], 1)
+    fn = face_normals(v, faces.ravel(), 3 * np.arange(k + 1))
+    for crease in (30.0, 180.0):
+        apex = np.array([n[0] for n in vertex_normals(v, faces, crease)])
+        want = (fn @ fn.T >= np.cos(np.radians(crease)) - 1e-9) @ fn
+        assert np.allclose(apex, want / np.linalg.norm(want, axis=1, keepdims=True))
+    assert np.allclose(apex, [0, 0, 1])
+
+
 def test_crease_angle_is_validated():
     with pytest.raises(ValueError, match="crease"):
         vertex_normals(CUBE_V, CUBE_F, -1.0)
