@@ -25,7 +25,7 @@ import numpy as np
 from model.render import image, to_uint8
 
 from .color import delta_e_2000_srgb
-from .fit import rows
+from .fit import jacobian
 from .residual import view_lighting
 
 Z95 = 1.959963984540054
@@ -51,12 +51,7 @@ class Diagnosis:
     views: list
 
 
-_jacobian = jax.jit(jax.jacfwd(rows, argnums=1), static_argnums=0)
 
-
-def jacobian(problem, values) -> np.ndarray:
-    """(rows, n) Jacobian of the residual in physical units."""
-    return np.asarray(_jacobian(problem.config, jnp.asarray(values, problem.dtype), problem.data))
 
 
 def identifiability(J: np.ndarray, labels: list, rtol: float = 1e-6):

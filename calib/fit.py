@@ -69,6 +69,13 @@ def rows(config: Config, values: jax.Array, data) -> jax.Array:
 
 
 _rows_jit = jax.jit(rows, static_argnums=0)
+_jacobian_jit = jax.jit(jax.jacfwd(rows, argnums=1), static_argnums=0)
+
+
+def jacobian(problem: "Problem", values) -> np.ndarray:
+    """(rows, n) Jacobian of the residual with respect to the physical values."""
+    return np.asarray(_jacobian_jit(problem.config, jnp.asarray(values, problem.dtype),
+                                    problem.data))
 
 
 @dataclass(frozen=True, eq=False)
@@ -259,23 +266,24 @@ def _report_progress(cost) -> None:
 
 def _runner(config: Config, solver: str, max_steps: int, rtol: float, atol: float,
             progress: bool):
-    def fn(u, data):
-        r = rows(config, Params(data[1], config.groups).values(u), data)
+    def fn(x, args):
+        data, scale = args
+        r = rows(config, Params(data[1], config.groups).values(x * scale), data)
         if progress:
             jax.debug.callback(_report_progress, jnp.sum(r * r))
         return r
 
     opt = SOLVERS[solver](rtol, atol)
 
-    def run(u, data):
-        sol = optx.least_squares(fn, opt, u, args=data, max_steps=max_steps, throw=False)
-        return sol.value, sol.result, sol.stats["num_steps"]
+    def run(x, args):
+        sol = optx.least_squares(fn, opt, x, args=args, max_steps=max_steps, throw=False)
+        return sol.value * args[1], sol.result, sol.stats["num_steps"]
 
     return jax.jit(run)
 
 
-def solve(problem: Problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-8,
-          atol: float = 1e-10, start=None, progress=None) -> FitResult:
+def solve(problem: Problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
+          atol: float = 1e-8, start=None, progress=None) -> FitResult:
     """Run the fit. `start`: physical start values (default: the scene's); `progress`: a
     callable receiving the cost at every residual evaluation (e.g. to update a progress bar).
 
@@ -287,18 +295,21 @@ def solve(problem: Problem, solver: str = "lm", max_steps: int = 200, rtol: floa
     u0 = jnp.asarray(params.u_of(params.start_values() if start is None else
                                  np.asarray(start, np.float64)), dtype)
     data = problem.data
-    leaves, treedef = jax.tree_util.tree_flatten((u0, data))
+    scale = _column_scale(problem, u0)
+    args = (data, scale)
+    x0 = u0 / scale
+    leaves, treedef = jax.tree_util.tree_flatten((x0, args))
     key = (problem.config, solver, max_steps, rtol, atol, progress is not None, treedef,
            tuple((np.shape(x), np.result_type(x).name) for x in leaves))
     t0 = time.perf_counter()
     if key not in _COMPILED:
-        _COMPILED[key] = _runner(*key[:6]).lower(u0, data).compile()
+        _COMPILED[key] = _runner(*key[:6]).lower(x0, args).compile()
     t1 = time.perf_counter()
     history = []
     if progress is not None:
         _PROGRESS.append(lambda c: (history.append(c), progress(c)))
     try:
-        u, result, steps = _COMPILED[key](u0, data)
+        u, result, steps = _COMPILED[key](x0, args)
         jax.block_until_ready(u)
     finally:
         if progress is not None:
@@ -310,6 +321,16 @@ def solve(problem: Problem, solver: str = "lm", max_steps: int = 200, rtol: floa
     return FitResult(problem, values, params.state(jnp.asarray(values, dtype)), status, bool(ok),
                      int(steps), t1 - t0, t2 - t1, problem.cost(values),
                      problem.cost(params.values(u0)), solver, history)
+
+
+def _column_scale(problem: Problem, u0: jax.Array) -> jax.Array:
+    """Marquardt's scaling: the solver works on x = u / scale with the columns of ∂r/∂x of
+    unit norm at the start, so its damping treats a shininess and a color alike."""
+    params = problem.params
+    dvdu = jax.jvp(params.values, (u0,), (jnp.ones_like(u0),))[1]  # values are elementwise in u
+    norms = np.linalg.norm(jacobian(problem, params.values(u0)), axis=0) * np.abs(np.asarray(dvdu))
+    ok = norms > 1e-12 * max(norms.max(), 1e-300)
+    return jnp.asarray(np.where(ok, 1.0 / np.where(ok, norms, 1.0), 1.0), problem.dtype)
 
 
 def _result_name(result) -> str:

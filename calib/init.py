@@ -8,118 +8,124 @@ every lit vertex and the solver spends the specular color on flat fill-in, a loc
 Scanning a grid of shininess values with the colors projected out finds the basin of the
 highlight first; the solver then refines everything from there.
 
-Each triangle has one material, so each material's rows of the reduced residual are its own:
-the shininess of every material (or tie group) is chosen independently from one scan.
+The scan uses per-pixel rows of a subsample of the counted pixels and leaves out target
+channels that are saturated (0 or 255): there the model clamps and is not affine. Each
+triangle has one material, so each material's rows are its own: the shininess of every
+material (or tie group) is chosen independently from one scan.
 """
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from .params import field_of
-from .residual import reduced_rows
+from .params import Params, field_of
+from .residual import full_rows
 
-GRID = np.geomspace(1.0, 128.0, 15)
+GRID = np.geomspace(1.0, 128.0, 22)
 COLOR_FIELDS = ("ambient", "diffuse", "specular", "emission")
+SAMPLE = 6000  # counted pixels per view used by the scan
 
 
-def _material_of(path: str) -> str | None:
-    """`materials.NAME[.back].field` -> "NAME[.back]" (the face whose rows it moves)."""
-    if not path.startswith("materials."):
-        return None
-    return path[len("materials."):path.rindex(".")]
+def _face_of(path: str) -> str | None:
+    """`materials.NAME[.back].field` -> "NAME[.back]" (the face whose pixels it moves)."""
+    return path[len("materials."):path.rindex(".")] if path.startswith("materials.") else None
 
 
-def _row_faces(problem) -> np.ndarray:
-    """Material face ("NAME" or "NAME.back") of every reduced residual row."""
-    out = []
+def _sample_views(problem, rng):
+    """Views cut to a pixel subsample, and per row (pixel channel): its face and whether the
+    target channel is unsaturated."""
+    views, faces, usable = [], [], []
     for view in problem.views:
+        q = len(view.sel)
+        keep = np.sort(rng.choice(q, SAMPLE, replace=False)) if q > SAMPLE else np.arange(q)
+        sub = eqx.tree_at(lambda v: (v.sel, v.target, v.sqrt_w), view,
+                          (np.asarray(view.sel)[keep], np.asarray(view.target)[keep],
+                           np.asarray(view.sqrt_w)[keep]))
+        frags = view.geometry.frags
+        sel = np.asarray(view.sel)[keep]
+        mat = np.asarray(view.geometry.material)[np.asarray(frags.vertex)[sel, 0]]
+        back = ~np.asarray(frags.front)[np.asarray(frags.tri)[sel]] & view.key.two_side
         names = view.geometry.material_names
-        mat = np.asarray(view.geometry.material)[np.asarray(view.corner)[:, 0]]
-        front = np.asarray(view.front)
-        two_side = view.key.two_side
-        face = np.array([names[m] + ("" if f or not two_side else ".back")
-                         for m, f in zip(mat, front)], dtype=object)
-        rows_per_slot = np.asarray(view.A).shape[1] * 3
-        out.append(np.repeat(face, rows_per_slot))
-    return np.concatenate(out) if out else np.zeros(0, object)
+        face = np.array([names[m] + (".back" if b else "") for m, b in zip(mat, back)], object)
+        y = np.asarray(view.target)[keep]
+        views.append(sub)
+        faces.append(np.repeat(face, 3))
+        usable.append(((y > 0.5 / 255) & (y < 254.5 / 255)).reshape(-1))
+    return tuple(views), np.concatenate(faces), np.concatenate(usable)
 
 
-def _faces_with_backs(problem) -> set:
-    return {f"{n}.back" for n, m in problem.params.base.lighting.materials.items() if m.back is not None}
-
-
-def initial_values(problem) -> np.ndarray:
-    """Start values (physical, `problem.params` order) with every free shininess chosen from
-    GRID and the free colors of the same material projected out; other values as given."""
+def initial_values(problem, seed: int = 0) -> np.ndarray:
+    """Start values (physical, `problem.params` order) with every free material shininess
+    chosen from GRID and the free colors of the same face projected out; others as given."""
     params = problem.params
     start = params.start_values()
-    comp_group = np.concatenate([[i] * g.size for i, g in enumerate(params.groups)])
-    shin = [i for i, g in enumerate(params.groups) if field_of(g.paths[0]) == "shininess"
-            and all(_material_of(p) for p in g.paths)]
+    comp = np.concatenate([[i] * g.size for i, g in enumerate(params.groups)])
+    comps = lambda i: np.flatnonzero(comp == i)
+    is_material = lambda g: all(_face_of(p) for p in g.paths)
+    shin = [i for i, g in enumerate(params.groups)
+            if field_of(g.paths[0]) == "shininess" and is_material(g)]
     if not shin:
         return start
-    backs = _faces_with_backs(problem)
+    colors = [i for i, g in enumerate(params.groups)
+              if field_of(g.paths[0]) in COLOR_FIELDS and is_material(g)]
+    backs = {f"{n}.back" for n, m in params.base.lighting.materials.items() if m.back is not None}
 
-    def faces(group):
-        """Faces whose pixels a material group moves (a front without its own back moves both)."""
+    def faces(i):
+        """Faces a group moves: a front material without a back of its own shows on both."""
         out = set()
-        for p in group.paths:
-            f = _material_of(p)
+        for p in params.groups[i].paths:
+            f = _face_of(p)
             out.add(f)
             if not f.endswith(".back") and f"{f}.back" not in backs:
                 out.add(f"{f}.back")
         return out
 
-    row_face = _row_faces(problem)
-    colors = [i for i, g in enumerate(params.groups)
-              if field_of(g.paths[0]) in COLOR_FIELDS and all(_material_of(p) for p in g.paths)]
-    rows_fn = jax.jit(lambda v: jnp.concatenate(
-        [_reduced(problem, v, view) for view in problem.views]))
-    jac_fn = jax.jit(jax.jacfwd(lambda v: jnp.concatenate(
-        [_reduced(problem, v, view) for view in problem.views])))
-    best = {i: (np.inf, start[_comps(comp_group, i)], None) for i in shin}
+    views, row_face, usable = _sample_views(problem, np.random.default_rng(seed))
+    dtype = problem.dtype
+
+    def residual(values, views):
+        state = Params(problem.params.base, params.groups).state(values)
+        return jnp.concatenate([full_rows(v, state, dtype) for v in views])
+
+    rows_fn = jax.jit(residual)
+    jac_fn = jax.jit(jax.jacfwd(residual))
+    plan = []
+    for i in shin:
+        rows = np.flatnonzero(np.isin(row_face, list(faces(i))) & usable)
+        cols = [comps(c) for c in colors if faces(c) & faces(i)]
+        plan.append((i, rows, np.concatenate(cols) if cols else np.zeros(0, int)))
+    best = {i: (np.inf, None, None) for i in shin}
     for s in GRID:
         v0 = start.copy()
         for i in shin:
-            v0[_comps(comp_group, i)] = s
+            v0[comps(i)] = s
         for i in colors:
-            v0[_comps(comp_group, i)] = 1e-3  # inside (0, 1): no clamp, the model is affine
-        r0 = np.asarray(rows_fn(jnp.asarray(v0, problem.dtype)))
-        J = np.asarray(jac_fn(jnp.asarray(v0, problem.dtype)))
-        for i in shin:
-            fs = faces(params.groups[i])
-            rows = np.flatnonzero(np.isin(row_face, list(fs)))
-            cols = np.concatenate([_comps(comp_group, c) for c in colors
-                                   if faces(params.groups[c]) & fs] or [np.zeros(0, int)])
-            if len(rows) == 0:
-                continue
-            if len(cols):
+            v0[comps(i)] = 1e-3  # inside (0, 1): nothing clamps, the model is affine
+        r0 = np.asarray(rows_fn(jnp.asarray(v0, dtype), views))
+        J = np.asarray(jac_fn(jnp.asarray(v0, dtype), views))
+        candidate, fits = v0.copy(), {}
+        for i, rows, cols in plan:
+            if len(rows) and len(cols):
                 Jr = J[np.ix_(rows, cols)]
-                rhs = Jr @ v0[cols] - r0[rows]
-                sol = lsq_linear(Jr, rhs, bounds=(0.0, 1.0))
-                cost = float(np.sum((Jr @ sol.x - rhs) ** 2))
-                x = sol.x
-            else:
-                cost, x = float(np.sum(r0[rows] ** 2)), None
-            if cost < best[i][0]:
-                best[i] = (cost, s, (cols, x))
+                fits[i] = lsq_linear(Jr, Jr @ v0[cols] - r0[rows], bounds=(0.0, 1.0)).x
+                candidate[cols] = fits[i]
+        # judge each material's candidate by the real (clamped) cost over all its pixels
+        r = np.asarray(rows_fn(jnp.asarray(candidate, dtype), views))
+        for i, rows, cols in plan:
+            mine = np.isin(row_face, list(faces(i)))
+            cost = float(np.sum(r[mine] ** 2))
+            if mine.any() and cost < best[i][0]:
+                best[i] = (cost, s, fits.get(i))
     out = start.copy()
-    for i, (cost, s, fit) in best.items():
-        if not np.isfinite(cost):
+    for i, rows, cols in plan:
+        cost, s, x = best[i]
+        if s is None:
             continue
-        out[_comps(comp_group, i)] = s
-        if fit is not None and fit[1] is not None:
-            out[fit[0]] = fit[1]
+        out[comps(i)] = s
+        if x is not None:
+            out[cols] = x
     return out
-
-
-def _comps(comp_group: np.ndarray, i: int) -> np.ndarray:
-    return np.flatnonzero(comp_group == i)
-
-
-def _reduced(problem, values, view):
-    return reduced_rows(view, problem.params.state(values), problem.dtype)

@@ -8,10 +8,13 @@ Only components that change an image are fitted: RGB of a color (alpha is not dr
 position (w decides directional or not and stays), all of a spot direction, scalars whole.
 
 Bounds are kept by reparameterization, `value = T(u)` with u unconstrained:
-- an interval [lo, hi] (colors [0, 1], shininess and spot exponent [0, 128], cutoff [0, 90]):
-  the reflection (triangle wave) T(u) = lo + (hi−lo)·tri((u−lo)/(hi−lo)), tri(t) = t on [0, 1],
-  2−t on [1, 2], period 2. |dT/du| = 1 everywhere, so a value starting on a bound moves off it,
-  and the cost is smooth there (|u|² = u²).
+- an interval [lo, hi] (colors [0, 1], spot cutoff [0, 90]): the reflection (triangle wave)
+  T(u) = lo + (hi−lo)·tri((u−lo)/(hi−lo)), tri(t) = t on [0, 1], 2−t on [1, 2], period 2.
+  |dT/du| is constant, so a value starting on a bound moves off it, and the cost is smooth
+  there (|u|² = u²).
+- an exponent in [0, 128] (shininess, spot exponent): the same reflection of t in [0, 1], then
+  T = expm1(t·log 129). A highlight's width goes with 1/√s, so equal steps in t are equal
+  changes of shape; dT/dt = log 129 at 0, so s = 0 is not stuck either.
 - a lower bound 0 (attenuation): T(u) = |u|, the same reflection.
 - positive (view scale): T(u) = exp(u).
 """
@@ -33,9 +36,9 @@ COLOR = ("interval", 0.0, 1.0)
 FIELDS = {  # field -> (components fitted, bound)
     "ambient": (3, COLOR), "diffuse": (3, COLOR), "specular": (3, COLOR), "emission": (3, COLOR),
     "position": (3, None), "spot_direction": (3, None),
-    "spot_exponent": (1, ("interval", 0.0, 128.0)), "spot_cutoff": (1, ("interval", 0.0, 90.0)),
+    "spot_exponent": (1, ("log1p", 0.0, 128.0)), "spot_cutoff": (1, ("interval", 0.0, 90.0)),
     "constant_attenuation": (1, ("lower", 0.0)), "linear_attenuation": (1, ("lower", 0.0)),
-    "quadratic_attenuation": (1, ("lower", 0.0)), "shininess": (1, ("interval", 0.0, 128.0)),
+    "quadratic_attenuation": (1, ("lower", 0.0)), "shininess": (1, ("log1p", 0.0, 128.0)),
     "factors": (3, None), "view_scale": (1, ("positive",)), "attenuation": (1, ("lower", 0.0)),
 }
 LIGHT_FIELDS = ("ambient", "diffuse", "specular", "position", "spot_direction", "spot_exponent",
@@ -135,15 +138,21 @@ def _to_value(u, bound):
         lo, hi = bound[1], bound[2]
         t = jnp.mod((u - lo) / (hi - lo), 2.0)
         return lo + (hi - lo) * jnp.where(t <= 1.0, t, 2.0 - t)
+    if bound[0] == "log1p":
+        t = jnp.mod(u, 2.0)
+        return jnp.expm1(jnp.where(t <= 1.0, t, 2.0 - t) * np.log1p(bound[2]))
     if bound[0] == "lower":
         return jnp.where(u >= 0, u, -u)
     return jnp.exp(u)
 
 
 def _to_u(value, bound):
+    value = np.asarray(value, np.float64)
     if bound is not None and bound[0] == "positive":
         return np.log(value)
-    return np.asarray(value, np.float64)
+    if bound is not None and bound[0] == "log1p":
+        return np.log1p(value) / np.log1p(bound[2])
+    return value
 
 
 @dataclass(frozen=True, eq=False)
@@ -207,7 +216,7 @@ class Params:
         out = []
         for g in self.groups:
             b = g.bound
-            lohi = (-np.inf, np.inf) if b is None else (b[1], b[2]) if b[0] == "interval" else \
+            lohi = (-np.inf, np.inf) if b is None else (b[1], b[2]) if len(b) == 3 else \
                 (0.0, np.inf)
             out += [lohi] * g.size
         return out

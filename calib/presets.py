@@ -114,9 +114,12 @@ class PresetError(KeyError):
 
 def f32_repr(x) -> str:
     """The shortest decimal that reads back (as C, TOML, JSON or CSV) as the float32 of `x`:
-    `f32_repr(0.614) == "0.614"`, always with a '.' or an exponent ("1.0", "1e-07")."""
-    s = str(np.float32(x))
-    return s if any(c in s for c in ".en") else s + ".0"
+    `f32_repr(0.614) == "0.614"`, always with a '.' ("1.0", "1.0e-07"). Independent of
+    numpy's print options (legacy="1.13", which some libraries set, prints 8 digits)."""
+    v = np.float32(x)
+    if v == 0 or 1e-4 <= abs(v) < 1e16:
+        return np.format_float_positional(v, unique=True, trim="0")
+    return np.format_float_scientific(v, unique=True, trim="0")
 
 
 def f32_float(x) -> float:

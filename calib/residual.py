@@ -123,10 +123,11 @@ def predict(view: ViewData, state, dtype) -> jnp.ndarray:
 def reduced_rows(view: ViewData, state, dtype) -> jnp.ndarray:
     """The reduced residual of one view: (K·rows·3,), same minimizer and JᵀJ as the full."""
     front, back = vertex_colors(view.geometry, view_lighting(view, state), view.key, dtype)
-    corner = jnp.asarray(view.corner)
-    c = front[corner]
+    table, corner = front, jnp.asarray(view.corner)
     if back is not None:
-        c = jnp.where(jnp.asarray(view.front)[:, None, None], c, back[corner])
+        table = jnp.concatenate([front, back])
+        corner = corner + front.shape[0] * ~jnp.asarray(view.front)[:, None]
+    c = table[corner]
     r = jnp.einsum("kjc,kcn->kjn", jnp.asarray(view.A, dtype), c) - jnp.asarray(view.d, dtype)
     return r.reshape(-1)
 

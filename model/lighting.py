@@ -15,7 +15,12 @@ an infinite viewer uses the constant (0, 0, 1), one-sided lighting computes one 
 
 Boundaries are NaN-free in values and gradients: a zero normal or a vertex exactly at a light
 gives a zero direction (n·VP = 0); pow(x, s) is exp(s log x) for x > 0, 1 for s = 0 and 0 for
-x = 0 < s, with the log never evaluated at 0.
+x = 0 < s, with the log never evaluated at 0. The attenuation denominator is floored at
+ATTENUATION_FLOOR: where it is 0 (a vertex exactly at a light with k_c = 0, or attenuation
+(0, 0, 0)) GL divides by zero and saturates (inf), the model saturates with a finite 1e15.
+
+The spot cone is Mesa's: cos(cutoff) clamped to >= 0 (cos 90° is -4.4e-8 in float32, which would
+admit t = 0, the whole half-space behind the spot), then the strict test t > cos(cutoff).
 """
 
 from __future__ import annotations
@@ -27,6 +32,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from .state import Light, Lighting
+
+
+ATTENUATION_FLOOR = 1e-15  # k_c + k_l d + k_q d² below this counts as this (no 1/0)
 
 
 class LightKey(NamedTuple):
@@ -95,6 +103,17 @@ def safe_pow(x: jax.Array, s: jax.Array) -> jax.Array:
     return jnp.where(pos, val, jnp.where(s == 0, 1.0, 0.0))
 
 
+def materialize(x: jax.Array) -> jax.Array:
+    """`x`, computed once: XLA does not fuse across a conditional whose predicate it cannot fold
+    (`lax.optimization_barrier` is dropped by XLA:CPU). Without it XLA fuses the last stage of
+    the lighting equation (Σ over lights, material products, clamp) into the per-fragment
+    gather that follows, recomputing it for every fragment corner instead of once per vertex
+    (measured: 2-7x slower re-shading at 512²-1024², docs/benchmarks.md)."""
+    if x.shape[0] == 0:
+        return x
+    return jax.lax.cond(jnp.isfinite(x[0, 0]), lambda: x, lambda: jnp.full_like(x, jnp.nan))
+
+
 def _eye_light(light: Light, modelview: np.ndarray, dtype) -> tuple[jax.Array, jax.Array]:
     """GL_POSITION (4,) and GL_SPOT_DIRECTION (3,) in eye coordinates."""
     if light.frame == "world":
@@ -140,12 +159,13 @@ def shade_vertices(key: LightingKey, lighting: Lighting, eye_positions: jax.Arra
             vp, dist = _normalize(pos[:3] / pos[3] - eye_positions)
         scale = jnp.ones(eye_positions.shape[:1] + (1,), dtype)
         if lk.attenuated:
-            scale = scale / (light.constant_attenuation + light.linear_attenuation * dist
-                             + light.quadratic_attenuation * dist * dist)
+            den = (light.constant_attenuation + light.linear_attenuation * dist
+                   + light.quadratic_attenuation * dist * dist)
+            scale = scale / jnp.maximum(den, ATTENUATION_FLOOR)
         if lk.spot:
             sd, _ = _normalize(spot_dir)
             t = jnp.maximum(jnp.sum(-vp * sd, axis=-1, keepdims=True), 0.0)
-            inside = t > jnp.cos(jnp.deg2rad(light.spot_cutoff))
+            inside = t > jnp.maximum(jnp.cos(jnp.deg2rad(light.spot_cutoff)), 0.0)
             cone = jnp.where(inside, safe_pow(t, light.spot_exponent), 0.0)
             scale = scale * jnp.where(light.spot_cutoff == 180.0, 1.0, cone)
         ndl = jnp.sum(n * vp, axis=-1, keepdims=True)
@@ -166,5 +186,5 @@ def shade_vertices(key: LightingKey, lighting: Lighting, eye_positions: jax.Arra
         a_sum, d_sum, s_sum = acc[b]
         c = (gather("emission", b)[:, :3] + gather("ambient", b)[:, :3] * (g + a_sum)
              + gather("diffuse", b)[:, :3] * d_sum + gather("specular", b)[:, :3] * s_sum)
-        out.append(jnp.clip(jnp.broadcast_to(c, eye_positions.shape), 0.0, 1.0))
+        out.append(materialize(jnp.clip(jnp.broadcast_to(c, eye_positions.shape), 0.0, 1.0)))
     return out[0], (out[1] if key.two_side else None)

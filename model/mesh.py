@@ -86,9 +86,10 @@ def _flatten(faces) -> tuple[np.ndarray, np.ndarray]:
 
 
 def face_normals(positions: np.ndarray, corners: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-    """(F, 3) unit face normals by Newell's method, N = Σ_i q_i × q_{i+1} with q the corners
-    relative to the face's first one (2 × area × normal for a planar polygon; a least-squares
-    plane for a warped one). Zero-area faces (|N| ≤ 1e-10 Σ|edge|²) get the zero vector."""
+    """(F, 3) unit face normals of the polygons corners (C,) / offsets (F+1,) over positions
+    (P, 3), by Newell's method: N = Σ_i q_i × q_{i+1}, q the corners relative to the face's first
+    one (2 × area × normal for a planar polygon, the projected-area vector for a warped one).
+    Zero-area faces (|N| ≤ 1e-10 Σ|edge|²) get the zero vector."""
     sizes = np.diff(offsets)
     if len(sizes) == 0:
         return np.zeros((0, 3))
@@ -289,14 +290,15 @@ def _obj_index(path, lineno: int, word: str, count: int, what: str) -> int:
 
 
 def load_obj(path, default_material: str, crease_angle_deg: float = 30.0) -> Mesh:
-    """A Mesh from a Wavefront OBJ file: `v x y z [w]` (w ignored), `vn`, `usemtl NAME`, and `f`
-    with corners `i`, `i/t`, `i//n`, `i/t/n` (1-based, or negative = relative to the last one
-    defined). Faces before any `usemtl` take `default_material`. A face whose corners all have a
+    """A Mesh from a Wavefront OBJ file: `v x y z [w]` (w, or trailing vertex colors r g b,
+    ignored), `vn`, `usemtl NAME`, and `f` with corners `i`, `i/t`, `i//n`, `i/t/n` (1-based,
+    or negative = relative to the last one defined). Faces before any `usemtl` take `default_material`. A face whose corners all have a
     `vn` uses those normals (as given, not normalized); other faces get `vertex_normals` with
     `crease_angle_deg`. `vt`, `o`, `g`, `s`, `mtllib`, other statements and comments are
     ignored. Every problem raises MeshError naming the file, the line and what is wrong."""
     try:
-        data = open(path, "rb").read()
+        with open(path, "rb") as file:
+            data = file.read()
     except FileNotFoundError:
         raise MeshError(f"{path}: no such OBJ file") from None
     except OSError as e:

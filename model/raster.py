@@ -209,17 +209,17 @@ def interpolate(front: jax.Array, back: jax.Array | None, frags: Fragments,
 
     Gouraud: Σ_k b_k c_k with perspective-correct `bary` (default: the cached ones). Flat:
     `flat_vertex` (P,) the provoking vertex id of each fragment's triangle. With two-sided
-    lighting `back` colors are taken where the triangle faces away."""
-    if flat_vertex is not None:
-        pick = lambda c: c[jnp.asarray(flat_vertex)]
-    else:
-        b = jnp.asarray(frags.bary, front.dtype) if bary is None else bary
-        idx = jnp.asarray(frags.vertex)
-        pick = lambda c: jnp.einsum("pk,pkc->pc", b, c[idx])
-    col = pick(front)
+    lighting `back` colors are taken where the triangle faces away: one gather from the
+    stacked (front; back) table with the row offset by V there."""
+    table, idx = front, jnp.asarray(frags.vertex if flat_vertex is None else flat_vertex)
     if back is not None:
-        col = jnp.where(jnp.asarray(frags.pixel_front)[:, None], col, pick(back))
-    return col
+        table = jnp.concatenate([front, back])
+        away = ~jnp.asarray(frags.pixel_front)
+        idx = idx + front.shape[0] * (away[:, None] if idx.ndim == 2 else away)
+    if flat_vertex is not None:
+        return table[idx]
+    b = jnp.asarray(frags.bary, front.dtype) if bary is None else bary
+    return jnp.einsum("pk,pkc->pc", b, table[idx])
 
 
 def composite(colors: jax.Array, frags: Fragments, background) -> jax.Array:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -232,8 +233,13 @@ def _object(values: dict, base: Path, where: str) -> Mesh:
         if ref not in shapes.SHAPES:
             raise SceneError(f"{where}.mesh = {ref!r}: not an .obj path and not a built-in "
                              f"shape; shapes: {', '.join(shapes.SHAPES)}")
-        return shapes.make_shape(ref, **{"material": material, **values.get("params", {})}) \
-            if "material" in values else shapes.make_shape(ref, **values.get("params", {}))
+        params = dict(values.get("params", {}))
+        if "material" in values:
+            if "material" not in inspect.signature(shapes.SHAPES[ref]).parameters:
+                raise SceneError(f"{where}.material: the built-in shape {ref!r} has its own "
+                                 "materials; define them under [materials] instead")
+            params["material"] = material
+        return shapes.make_shape(ref, **params)
     except (MeshError, ValueError, TypeError) as e:
         if isinstance(e, SceneError):
             raise

@@ -4,7 +4,7 @@ Units are meters, y is up, x and z are centered on the origin; the structures st
 (their footings reach a little below), `box` and `sphere` are centered on the origin. Every face
 is counter-clockwise seen from outside. Structures are unions of closed hexahedra (box members,
 mitered where a member bends) with their own vertices, so the 30° crease keeps every edge sharp.
-Members that meet penetrate or abut; no two faces facing the same way share a plane where they
+Faces 6k..6k+5 of those meshes are hexahedron k. Members that meet penetrate or abut; no two faces facing the same way share a plane where they
 overlap, so a depth-buffered rendering has no z-fighting to compare against OpenGL.
 
 Materials are the thesis' five presets: "masonry", "concrete", "aluminum", "wood", "steel".
@@ -13,7 +13,8 @@ Materials are the thesis' five presets: "masonry", "concrete", "aluminum", "wood
 from __future__ import annotations
 
 import inspect
-from typing import Callable
+from collections.abc import Callable
+from itertools import pairwise
 
 import numpy as np
 
@@ -128,7 +129,10 @@ def sphere(radius: float = 1.0, segments: int = 32, rings: int = 16,
     positions = radius * np.concatenate([[[0, 1, 0]], ring, [[0, -1, 0]]])
     south, j = len(positions) - 1, np.arange(segments)
     k = (j + 1) % segments
-    at = lambda r, c: 1 + r * segments + c                           # noqa: E731
+
+    def at(r, c):                                                    # ring r, column c
+        return 1 + r * segments + c
+
     faces = [[0, at(0, k[i]), at(0, i)] for i in j]
     faces += [[at(r, i), at(r, k[i]), at(r + 1, k[i]), at(r + 1, i)]
               for r in range(rings - 2) for i in j]
@@ -244,9 +248,9 @@ def frame(bays_x: int = 3, bays_z: int = 2, stories: int = 2, span_x: float = 6.
     for level in range(1, stories + 1):
         y = level * story_height
         bx = np.array([[x0 + 0.11, y - 0.45, z - 0.1, x1 - 0.11, y, z + 0.1]
-                       for x0, x1 in zip(xs[:-1], xs[1:]) for z in zs])
+                       for x0, x1 in pairwise(xs) for z in zs])
         bz = np.array([[x - 0.1, y - 0.35, z0 + 0.11, x + 0.1, y, z1 - 0.11]
-                       for z0, z1 in zip(zs[:-1], zs[1:]) for x in xs])
+                       for z0, z1 in pairwise(zs) for x in xs])
         beams = np.concatenate([bx, bz])
         parts.add(boxes(beams[:, :3], beams[:, 3:]), "steel")
         if level < stories and slabs:
@@ -272,9 +276,9 @@ def frame(bays_x: int = 3, bays_z: int = 2, stories: int = 2, span_x: float = 6.
     if infill:
         y1 = story_height - 0.05
         walls = [[x0 + 0.13, -0.05, -hz - 0.12, x1 - 0.13, y1, -hz + 0.12]
-                 for x0, x1 in zip(xs[:-1], xs[1:])]
+                 for x0, x1 in pairwise(xs)]
         walls += [[s * hx - 0.12, -0.05, z0 + 0.13, s * hx + 0.12, y1, z1 - 0.13]
-                  for s in (-1, 1) for z0, z1 in zip(zs[:-1], zs[1:])]
+                  for s in (-1, 1) for z0, z1 in pairwise(zs)]
         walls = np.array(walls)
         parts.add(boxes(walls[:, :3], walls[:, 3:]), "masonry")
     return parts.mesh()

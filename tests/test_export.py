@@ -228,7 +228,7 @@ def _geometry(scene, path: Path) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-def test_c_header_draws_through_osmesa_as_the_model_renders(tmp_path):
+def test_c_header_draws_through_osmesa_as_the_model_renders(tmp_path, gl):
     gcc, gxx = shutil.which("gcc"), shutil.which("g++")
     _need(gcc is not None and gxx is not None, "gcc and g++ are needed to compile the header")
     probe = tmp_path / "probe.c"
@@ -269,8 +269,10 @@ def test_c_header_draws_through_osmesa_as_the_model_renders(tmp_path):
     assert (diff <= 1).mean() >= 0.995, f"{(diff <= 1).mean():.4%} of pixels within 1/255"
     drawn = np.any(img != np.rint(np.asarray(scene.background) * 255).astype(np.uint8), -1)
     assert drawn.mean() > 0.5           # the objects fill the view: the check compares them
-    back = ours[10:40, 8:40]            # the far-left panel shows its back material (blue)
-    assert np.median(back[..., 2]) > np.median(back[..., 1])
+    back = img[12:35, 27:42]            # the far-left panel shows its back material (blue)
+    assert np.all(back[..., 2] > 2 * back[..., 1])
+    # the header sets exactly the GL state of the reference renderer (model/opengl.py)
+    assert np.array_equal(img, gl(scene))
 
 
 # -------------------------------------------------------------------------------- round trips

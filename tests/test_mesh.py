@@ -6,7 +6,8 @@ import time
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from model.mesh import MeshError, build_mesh, face_normals, load_obj, vertex_normals
 
@@ -23,7 +24,10 @@ def uv_sphere(n_phi: int = 24, n_theta: int = 12):
     ring = np.stack(np.broadcast_arrays(np.sin(th)[:, None] * np.cos(ph), np.cos(th)[:, None],
                                         np.sin(th)[:, None] * np.sin(ph)), -1).reshape(-1, 3)
     v = np.concatenate([[[0, 1, 0]], ring, [[0, -1, 0]]])
-    at = lambda r, c: 1 + r * n_phi + c % n_phi                  # noqa: E731
+
+    def at(r, c):
+        return 1 + r * n_phi + c % n_phi
+
     f = [[0, at(0, i + 1), at(0, i)] for i in range(n_phi)]
     f += [[at(r, i), at(r, i + 1), at(r + 1, i + 1), at(r + 1, i)]
           for r in range(n_theta - 2) for i in range(n_phi)]

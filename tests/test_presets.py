@@ -138,11 +138,13 @@ def test_f32_repr_is_shortest_and_round_trips():
     rng = np.random.default_rng(1)
     x = rng.integers(0, 2**32, 20000, dtype=np.uint64).astype(np.uint32).view(np.float32)
     x = np.concatenate([x[np.isfinite(x)], np.float32([0.614, 1.0, -0.0, 1e-7, 3e38])])
-    for v in x:
-        s = f32_repr(v)
-        assert np.float32(float(s)).view(np.uint32) == v.view(np.uint32), s
-        assert any(c in s for c in ".e")            # a valid C float literal with an 'f'
-    assert f32_repr(0.614) == "0.614" and f32_repr(2) == "2.0"
+    with np.printoptions(legacy="1.13"):            # as colour-science sets it: 8 digits
+        for v in x:
+            s = f32_repr(v)
+            assert np.float32(float(s)).view(np.uint32) == v.view(np.uint32), s
+            assert "." in s                          # a valid C float literal with an 'f'
+        assert f32_repr(np.uint32(3215143732).view(np.float32)) == "-1.2750001"
+    assert f32_repr(0.614) == "0.614" and f32_repr(2) == "2.0" and f32_repr(1e-7) == "1.0e-07"
 
 
 def test_values_round_trip_and_shape_errors():

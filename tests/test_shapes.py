@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from model.mesh import Mesh
 from model.shapes import HEX_FACES, SHAPES, boxes, make_shape, members
@@ -116,6 +117,29 @@ def test_no_z_fighting(meshes):
     for name, m in _all(meshes):
         pairs = coplanar_overlaps(m)
         assert len(pairs) == 0, (name, m.positions[m.triangles[pairs[:3].reshape(-1)]])
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.one_of(
+    st.fixed_dictionaries(dict(
+        bays_long=st.integers(1, 6), bays_short=st.integers(1, 4), stories=st.integers(1, 3),
+        bay=st.floats(1.0, 4.0), story_height=st.floats(2.0, 5.0),
+        base_height=st.floats(0.2, 2.0), penthouse=st.booleans())).map(lambda p: ("building", p)),
+    st.fixed_dictionaries(dict(
+        radius=st.floats(5.0, 20.0), meridians=st.integers(3, 24), rings=st.integers(1, 5),
+        oculus=st.floats(30.0, 85.0), base=st.booleans())).map(lambda p: ("dome", p)),
+    st.fixed_dictionaries(dict(
+        bays_x=st.integers(1, 4), bays_z=st.integers(1, 3), stories=st.integers(1, 3),
+        span_x=st.floats(1.0, 8.0), span_z=st.floats(1.0, 8.0),
+        story_height=st.floats(1.5, 5.0), slabs=st.booleans(), deck=st.booleans(),
+        panels=st.booleans(), infill=st.booleans())).map(lambda p: ("frame", p))))
+def test_shape_parameters_keep_solids_closed_outward_and_without_z_fighting(case):
+    name, params = case
+    m = make_shape(name, **params)
+    assert np.all(np.isfinite(m.positions)) and m.triangles.max() < len(m.positions)
+    assert edges_balanced(weld(m))
+    assert np.all(signed_volumes(m.positions, m.triangles, m.face // 6) > 0)
+    assert len(coplanar_overlaps(m)) == 0
 
 
 def test_the_overlap_detector_sees_z_fighting():

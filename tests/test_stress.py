@@ -1,0 +1,609 @@
+"""Stress tests: random valid OpenGL states, every boundary, against the model's own promises and Mesa.
+
+Hypothesis draws lighting states with every boundary value GL admits (shininess and spot exponent
+0 and 128, cutoff 0, 90 and 180, zero and unit colors, zero attenuation terms, axis-aligned and
+zero directions, local and infinite viewer, one- and two-sided, eye- and world-frame lights) and
+geometry with the boundaries of the lighting equation built in: a vertex exactly at a positional
+light, a vertex at the eye, normals perpendicular to a light direction, to the half vector and to
+the view vector (grazing), vertices on a spot's axis, perpendicular to it and on its cone edge,
+zero normals, zero-area triangles, edge-on views, scene scales from 1e-3 to 1e4 and the far plane
+9999999. The number of examples is in each test's docstring; STRESS_FACTOR=k in the environment
+multiplies every count (a soak run), the CI run uses the counts as written.
+
+Discontinuities of the lighting function itself (documented and pinned with exact expectations in
+the plain tests at the end): the spot cone edge (Mesa's strict test t > cos(cutoff), cos clamped at
+0) and the n·VP = 0 edge (f_i: no diffuse and no highlight where n·VP <= 0, even with n·h > 0).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import replace
+from functools import partial
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
+
+from helpers import agreement
+from model import (Camera, Light, Lighting, LightModel, Material, Mesh, Scene, View, astype,
+                   generic_key, image, lighting_key, prepare, shade_vertices, to_uint8,
+                   vertex_colors)
+from model.lighting import ATTENUATION_FLOOR, safe_pow
+from model.mesh import merge
+from model.shapes import box, sphere
+
+FACTOR = max(1, int(os.environ.get("STRESS_FACTOR", "1")))
+F32, F64 = jnp.float32, jnp.float64
+HEALTH = [HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much]
+
+
+def stress(n: int):
+    """hypothesis settings for a test of n examples (times STRESS_FACTOR), no deadline."""
+    return settings(max_examples=n * FACTOR, deadline=None, suppress_health_check=HEALTH,
+                    print_blob=True)
+
+
+# ------------------------------------------------------------------------------- strategies
+def bounded(lo: float, hi: float, *edges: float):
+    """A float in [lo, hi], the edges (default lo and hi) drawn often on their own."""
+    return st.one_of(st.sampled_from(edges or (lo, hi)),
+                     st.floats(lo, hi, allow_nan=False, allow_infinity=False))
+
+
+UNIT = bounded(0.0, 1.0)
+RGBA = st.tuples(UNIT, UNIT, UNIT).map(lambda c: (*c, 1.0))
+SHININESS = bounded(0.0, 128.0, 0.0, 128.0, 1.0)
+EXPONENT = bounded(0.0, 128.0, 0.0, 128.0, 1.0)
+CUTOFF = st.one_of(st.sampled_from([0.0, 90.0, 180.0, 180.0]), st.floats(0.0, 90.0))
+ATTEN = bounded(0.0, 2.0, 0.0, 1.0)
+SCALE = st.one_of(st.sampled_from([1e-3, 1.0, 1e4]), st.floats(-3.0, 4.0).map(lambda e: 10.0 ** e))
+AXES = [(1.0, 0.0, 0.0), (-1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, -1.0, 0.0), (0.0, 0.0, 1.0),
+        (0.0, 0.0, -1.0)]
+COMPONENT = st.floats(-1.0, 1.0, allow_nan=False)
+DIRECTION = st.one_of(st.sampled_from(AXES),
+                      st.tuples(COMPONENT, COMPONENT, COMPONENT).filter(
+                          lambda v: np.linalg.norm(v) > 1e-3))
+SPOT_DIRECTION = st.one_of(DIRECTION, st.just((0.0, 0.0, 0.0)))  # valid GL; the model: no cone
+
+
+def material(shininess=SHININESS, back: bool = False):
+    inner = st.builds(lambda a, d, s, e, n: Material.make(a, d, s, e, n),
+                      RGBA, RGBA, RGBA, RGBA, shininess)
+    if not back:
+        return inner
+    return st.builds(lambda m, b: replace(m, back=b), inner, inner)
+
+
+@st.composite
+def light(draw, index: int, directional: bool | None = None, frame: str | None = None,
+          scale: float = 1.0, spot_direction=SPOT_DIRECTION, cutoff=CUTOFF, atten=ATTEN):
+    """A GL light; positional lights at about `scale` from the origin, their point exactly
+    P/w (w a power of two or -1), attenuation scaled so images look alike at every scale."""
+    if directional is None:
+        directional = draw(st.booleans())
+    if frame is None:
+        frame = draw(st.sampled_from(["eye", "world"]))
+    d = np.asarray(draw(DIRECTION))
+    if directional:
+        position = (*d, 0.0)
+    else:
+        w = draw(st.sampled_from([1.0, 2.0, 0.5, -1.0]))
+        p = d * scale * draw(st.sampled_from([1.0, 2.5]))
+        position = (*(p * w), w)
+    k = [draw(atten), draw(atten), draw(atten)]
+    return Light.make(index, ambient=draw(RGBA), diffuse=draw(RGBA), specular=draw(RGBA),
+                      position=position, spot_direction=draw(spot_direction),
+                      spot_exponent=draw(EXPONENT), spot_cutoff=draw(cutoff),
+                      constant_attenuation=k[0], linear_attenuation=k[1] / scale,
+                      quadratic_attenuation=k[2] / scale ** 2, frame=frame)
+
+
+# ------------------------------------------------------------------ helpers in float64 numpy
+def _unit(v):
+    v = np.asarray(v, np.float64)
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.where(n > 0, v / np.where(n > 0, n, 1.0), 0.0)
+
+
+def _f32(x):
+    """x rounded to float32 (kept as float64): the inputs both dtypes see exactly."""
+    return np.asarray(np.asarray(x, np.float32), np.float64)
+
+
+def eye_light(light: Light, modelview) -> tuple[np.ndarray, np.ndarray]:
+    """GL_POSITION (4,) and GL_SPOT_DIRECTION (3,) in eye coordinates, float64."""
+    p, sd = np.asarray(light.position, np.float64), np.asarray(light.spot_direction, np.float64)
+    if light.frame == "world":
+        m = np.asarray(modelview, np.float64)
+        return m @ p, m[:3, :3] @ sd
+    return p, sd
+
+
+def near_edges(lighting: Lighting, modelview, P, N, local_viewer: bool) -> np.ndarray:
+    """(V,) bool: vertices within float32 rounding of a discontinuity of the lighting function,
+    where float32 and float64 may legitimately land on different sides of it.
+
+    float32 rounds the eye-space vertex and light positions to ~6e-8 of their magnitude, and
+    every dot product to ~1e-7; a vertex is flagged when, for some enabled light,
+      - |n·VP| < 1e-4 (the f_i switch: the highlight (n·h)^s jumps on at n·VP = 0),
+      - |t - cos(cutoff)| < 1e-4 for a spot (the cone edge; at cutoff >= 90 this is t = 0),
+      - |n·h| < 1e-4 (for small shininess s, x^s jumps from 0 to ~1 just above x = 0),
+      - |VP + VE| < 1e-3 (the half vector of opposite directions is undefined),
+      - its distance to a positional light is below 1% of their eye-space magnitudes (VP is
+        then as uncertain as the rounding over that distance, and s up to 128 amplifies it).
+    Zero normals and a vertex exactly at a light are not flagged: both dtypes compute the same
+    exact zeros there, and the tests check that they agree."""
+    P, N = np.asarray(P, np.float64), np.asarray(N, np.float64)
+    n = _unit(N)
+    has_n = np.linalg.norm(N, axis=1) > 0
+    ve = _unit(-P) if local_viewer else np.broadcast_to([0.0, 0.0, 1.0], P.shape)
+    flag = np.zeros(len(P), bool)
+    for light in lighting.lights:
+        if not light.enabled:
+            continue
+        pos, sd = eye_light(light, modelview)
+        if pos[3] == 0:
+            vp = np.broadcast_to(_unit(pos[:3]), P.shape)
+        else:
+            d = pos[:3] / pos[3] - P
+            dist = np.linalg.norm(d, axis=1)
+            mag = np.maximum(np.linalg.norm(P, axis=1), np.linalg.norm(pos[:3] / pos[3]))
+            flag |= (dist > 0) & (dist < 1e-2 * mag)
+            vp = _unit(d)
+        ndl = np.sum(n * vp, axis=1)
+        h = vp + ve
+        ndh = np.sum(n * _unit(h), axis=1)
+        flag |= has_n & ((np.abs(ndl) < 1e-4) | (np.abs(ndh) < 1e-4))
+        flag |= np.linalg.norm(h, axis=1) < 1e-3
+        cutoff = float(np.asarray(light.spot_cutoff))
+        if cutoff != 180.0:
+            t = np.maximum(np.sum(-vp * _unit(sd), axis=1), 0.0)
+            flag |= np.abs(t - max(np.cos(np.radians(cutoff)), 0.0)) < 1e-4
+    return flag
+
+
+def all_finite(tree) -> bool:
+    return all(bool(jnp.all(jnp.isfinite(x))) for x in jax.tree_util.tree_leaves(tree))
+
+
+def bad_leaves(tree) -> list[str]:
+    """Paths of the non-finite leaves of a pytree."""
+    return [jax.tree_util.keystr(p) for p, x in jax.tree_util.tree_flatten_with_path(tree)[0]
+            if not bool(jnp.all(jnp.isfinite(x)))]
+
+
+# --------------------------------------------- 1. vertex colors: finite values and gradients
+NAMES = ("a", "b")  # material "a" has a back material, "b" has none: one pytree structure
+V = 40              # vertices per example: one shape, so each key compiles once
+
+
+@partial(jax.jit, static_argnums=0)
+def _colors(key, lighting, pos, nrm, mat, mv):
+    return shade_vertices(key, lighting, pos, nrm, mat, mv, NAMES)
+
+
+@partial(jax.jit, static_argnums=0)
+def _colors_and_gradients(key, lighting, pos, nrm, mat, mv, wf, wb):
+    """(front, back) colors, and d/d(lighting arrays, positions, normals) of a weighted sum of
+    both sides' colors (one compilation for both)."""
+    arrays, static = eqx.partition(lighting, eqx.is_array)
+
+    def loss(arrays, pos, nrm):
+        f, b = shade_vertices(key, eqx.combine(arrays, static), pos, nrm, mat, mv, NAMES)
+        return jnp.sum(wf * f) + jnp.sum(wb * b), (f, b)
+
+    (_, colors), grads = jax.value_and_grad(loss, argnums=(0, 1, 2), has_aux=True)(arrays, pos, nrm)
+    return colors, grads
+
+
+def _rigid(rng, scale):
+    """A random viewing matrix (rotation and a translation of about `scale`)."""
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    q *= np.sign(np.linalg.det(q))
+    m = np.eye(4)
+    m[:3, :3], m[:3, 3] = q, rng.uniform(-2, 2, 3) * scale
+    return _f32(m)
+
+
+@st.composite
+def vertex_case(draw):
+    """A lighting state of fixed structure (light 0 directional eye-frame, light 1 positional
+    world-frame, light 2 positional eye-frame: the generic key, two-sided, viewer drawn) and
+    V eye-space vertices with the boundaries of the lighting equation built in."""
+    scale = draw(SCALE)
+    local_viewer = draw(st.booleans())
+    rng = np.random.default_rng(draw(st.integers(0, 2 ** 32 - 1)))
+    mv = np.eye(4) if draw(st.booleans()) else _rigid(rng, scale)
+    lights = (draw(light(0, True, "eye", scale)), draw(light(1, False, "world", scale)),
+              draw(light(2, False, "eye", scale)))
+    mats = {"a": draw(material(back=True)), "b": draw(material())}
+    lighting = Lighting(lights, mats, LightModel.make(draw(RGBA), local_viewer, True))
+
+    P = rng.uniform([-1, -1, -3], [1, 1, -0.5], (V, 3)) * scale
+    N = rng.normal(size=(V, 3)) * rng.uniform(0.1, 10.0, (V, 1))  # GL_NORMALIZE: any length
+    r = _unit(rng.normal(size=(V, 3)))
+    vp0 = _unit(eye_light(lights[0], mv)[0][:3])
+    pos1 = eye_light(lights[1], mv)[0]
+    pos2, sd2 = eye_light(lights[2], mv)
+    p1, p2, sd2 = pos1[:3] / pos1[3], pos2[:3] / pos2[3], _unit(sd2)
+    ve = lambda p: _unit(-p) if local_viewer else np.array([0.0, 0.0, 1.0])  # noqa: E731
+    P[0] = p2                                     # exactly at the eye-frame light
+    P[1] = p1                                     # at the world-frame light (to rounding)
+    N[2] = 0.0                                    # zero normal
+    N[3] = np.cross(vp0, r[3])                    # perpendicular to the directional light
+    N[4] = np.cross(_unit(vp0 + ve(P[4])), r[4])  # perpendicular to its half vector
+    N[5] = np.cross(_unit(p2 - P[5]), r[5])       # perpendicular to a positional light
+    N[6] = np.cross(ve(P[6]), r[6])               # grazing: perpendicular to the view vector
+    P[7] = 0.0                                    # at the eye (local viewer: VE = 0)
+    N[8], N[9] = vp0, -vp0                        # facing the light, facing away
+    c = np.radians(float(np.asarray(lights[2].spot_cutoff)) % 180.0)
+    perp = _unit(np.cross(sd2, r[12])) if np.any(sd2) else r[12]
+    P[10] = p2 + scale * sd2                      # on the spot axis (t = 1)
+    P[11] = p2 + scale * perp                     # perpendicular to the axis (t = 0)
+    P[12] = p2 + scale * (np.cos(c) * sd2 + np.sin(c) * perp)  # on the cone edge
+    P[13] = p2 - scale * sd2                      # behind the spot
+    N[10:14] = p2 - P[10:14]                      # facing the spot light
+    mat = rng.integers(0, 2, V).astype(np.int32)
+    w = rng.normal(size=(2, V, 3))
+    return lighting, _f32(P), _f32(N), mat, mv, w
+
+
+@stress(60)
+@given(vertex_case())
+def test_vertex_colors_and_every_gradient_finite(case):
+    """60 examples. Both sides' vertex colors are finite and in [0, 1] in float32 and float64;
+    the float64 gradient of a weighted color sum with respect to EVERY lighting parameter (and
+    the vertex positions and normals) is finite; float32 agrees with float64 within 1/255 except
+    at vertices within float32 rounding of a discontinuity (`near_edges`)."""
+    lighting, P, N, mat, mv, w = case
+    key = generic_key(lighting)  # every light runs its spot, attenuation and highlight code
+    colors64, g = _colors_and_gradients(key, astype(lighting, F64), jnp.asarray(P),
+                                        jnp.asarray(N), jnp.asarray(mat), jnp.asarray(mv),
+                                        jnp.asarray(w[0]), jnp.asarray(w[1]))
+    colors32 = _colors(key, astype(lighting, F32), jnp.asarray(P, F32), jnp.asarray(N, F32),
+                       jnp.asarray(mat), jnp.asarray(mv, F32))
+    out = {}
+    for dt, (front, back) in ((F32, colors32), (F64, colors64)):
+        c = np.stack([np.asarray(front, np.float64), np.asarray(back, np.float64)])
+        assert np.all(np.isfinite(c)), f"{dt.__name__}: non-finite colors at vertices " \
+            f"{np.flatnonzero(~np.all(np.isfinite(c), axis=(0, 2)))}"
+        assert np.all((c >= 0) & (c <= 1))
+        out[dt] = c
+    assert all_finite(g), f"non-finite gradients: {bad_leaves(g)}"
+    ok = ~near_edges(lighting, mv, P, N, lighting.light_model.local_viewer)
+    diff = np.abs(out[F32] - out[F64]).max(axis=(0, 2))
+    worst = int(np.argmax(np.where(ok, diff, -1)))
+    assert diff[ok].max(initial=0) <= 1 / 255, f"float32 vs float64 at vertex {worst}: {diff[worst]}"
+
+
+@stress(15)
+@given(vertex_case(), st.data())
+def test_specialized_keys_match_the_generic_code(case, data):
+    """15 examples. The specialized code (`lighting_key`: a 180° spot skips the cone, (1, 0, 0)
+    skips the attenuation, zero specular skips the highlight, disabled lights vanish) computes the
+    same colors as the generic code, in float64, with lights switched to those special values."""
+    lighting, P, N, mat, mv, _ = case
+    lights = []
+    for i, l in enumerate(lighting.lights):
+        if data.draw(st.booleans(), f"plain {i}"):
+            l = replace(l, spot_cutoff=jnp.asarray(180.0, F32), constant_attenuation=jnp.asarray(1.0, F32),
+                        linear_attenuation=jnp.asarray(0.0, F32),
+                        quadratic_attenuation=jnp.asarray(0.0, F32))
+        if data.draw(st.booleans(), f"no specular {i}"):
+            l = replace(l, specular=jnp.zeros(4, jnp.float32))
+        lights.append(replace(l, enabled=i == 0 or data.draw(st.booleans(), f"enabled {i}")))
+    lighting = astype(Lighting(tuple(lights), lighting.materials, lighting.light_model), F64)
+    args = (lighting, jnp.asarray(P), jnp.asarray(N), jnp.asarray(mat), np.asarray(mv))
+    special = shade_vertices(lighting_key(lighting), *args, NAMES)
+    generic = shade_vertices(generic_key(lighting), *args, NAMES)
+    np.testing.assert_allclose(np.asarray(special), np.asarray(generic), rtol=0, atol=1e-12)
+
+
+# ------------------------------------------------------- 2. images: float32 against float64
+def _base_meshes():
+    s = sphere(1.0, 16, 8, material="a")
+    b = box(0.8, material="b")
+    return s, replace(b, positions=b.positions + [1.9, -0.2, 0.3])
+
+
+SPHERE, BOX = _base_meshes()
+
+
+def boundary_mesh(light_point, mesa: bool = False) -> Mesh:
+    """Open quad in the plane y = -1.2 (edge-on from an elevation of 0), a triangle with a zero
+    normal, a triangle with a vertex exactly at `light_point` (world), and zero-area triangles:
+    a repeated vertex and three collinear vertices. For Mesa (`mesa`) the zero normal and the
+    vertex at the light are left out: Mesa normalizes them to NaN, GL leaves that undefined."""
+    q = [(-1.5, -1.2, -1.5), (1.5, -1.2, -1.5), (1.5, -1.2, 1.5), (-1.5, -1.2, 1.5)]
+    t = [(-1.8, 0.6, 0.9), (-1.0, 0.4, 1.1), (-1.4, 1.3, 1.0)]
+    lp = [tuple(light_point), tuple(np.asarray(light_point) + [0.3, 0.0, 0.0]),
+          tuple(np.asarray(light_point) + [0.0, 0.3, 0.05])]
+    deg = [(0.0, 0.0, 1.5), (0.5, 0.2, 1.5), (0.5, 0.2, 1.5), (1.0, 0.4, 1.5)]  # 4 points
+    pos = np.array(q + t + lp + deg + [(1.5, 0.6, 1.5)], np.float64)
+    nrm = np.array([(0, 1, 0)] * 4 + [(0, 0, 0), (0.3, 0.2, 1.0), (0, 0, 1)] + [(0, 0, 1)] * 3
+                   + [(0, 0, 1)] * 5, np.float64)
+    tri = np.array([(0, 2, 1), (0, 3, 2), (4, 5, 6), (7, 8, 9), (10, 11, 12), (10, 12, 14),
+                    (10, 11, 14)], np.int32)  # the last two: repeated vertex, collinear
+    if mesa:
+        tri = tri[[0, 1, 4, 5, 6]]
+    return Mesh(pos, nrm, np.zeros(len(pos), np.int32), tri, np.full(len(tri), 2, np.int8),
+                np.arange(len(tri), dtype=np.int32), ("a",))
+
+
+def mesa_light(index: int, scale: float):
+    """Random lights without the vertex-exact boundaries that Mesa's float32 matrices cannot
+    reproduce: axis-aligned light directions against the box's axis-aligned normals would put
+    whole faces on the n·VP = 0 edge, where Mesa and the model may round to different sides, and
+    a zero spot direction Mesa normalizes to NaN."""
+    generic = st.tuples(COMPONENT, COMPONENT, COMPONENT).filter(lambda v: np.linalg.norm(v) > 0.1)
+    return light(index, scale=scale, spot_direction=generic).filter(
+        lambda l: np.all(np.abs(_unit(np.asarray(l.position[:3], np.float64))) > 1e-3))
+
+
+def _attenuated_or_spot(light: Light) -> bool:
+    att = (float(light.constant_attenuation), float(light.linear_attenuation),
+           float(light.quadratic_attenuation))
+    return float(light.spot_cutoff) != 180.0 or (float(light.position[3]) != 0
+                                                 and att != (1.0, 0.0, 0.0))
+
+
+@st.composite
+def image_case(draw, width=40, height=30, mesa=False):
+    """A sphere, a box, and the boundary mesh at scale `scale` (1e-3 .. 1e4), seen from a random
+    direction (elevation 0 sees the quad edge-on) with gluPerspective(40, aspect, near, 9999999);
+    1-3 lights of any kind, some disabled; viewer, sidedness and shade model drawn. `mesa`: what
+    Mesa can be compared on (`mesa_light`, no NaN-normalized vertices, and shininess > 0 where a
+    light is attenuated or a spot, GL_LIGHTING.md's Mesa deviation)."""
+    scale = draw(SCALE)
+    make = (lambda i: mesa_light(i, scale)) if mesa else (lambda i: light(i, scale=scale))
+    lights = [draw(make(i)) for i in range(draw(st.integers(1, 3)))]
+    lights = [replace(l, enabled=(i == 0 or draw(st.booleans()))) for i, l in enumerate(lights)]
+    pos = next((np.asarray(l.position, np.float64) for l in lights if l.frame == "world"
+                and float(l.position[3]) != 0), np.array([0.5, 1.5, 1.0, 1.0]))
+    mesh = merge([SPHERE, BOX, boundary_mesh(_f32(pos[:3] / pos[3] / scale), mesa)], NAMES)
+    mesh = replace(mesh, positions=mesh.positions * scale)
+    azimuth = draw(st.floats(0, 2 * np.pi))
+    elevation = draw(st.one_of(st.just(0.0), st.floats(-1.2, 1.2)))  # 0: the quad edge-on
+    d = np.array([np.cos(elevation) * np.sin(azimuth), np.sin(elevation),
+                  np.cos(elevation) * np.cos(azimuth)])
+    center = np.array([0.3, -1.2 if elevation == 0 else 0.0, 0.2]) * scale
+    cam = Camera.make("perspective", width=width, height=height, fovy=40.0,
+                      near=min(1.0, 0.5 * scale), far=9999999.0, eye=center + 7.0 * scale * d,
+                      center=center, up=(0.0, 1.0, 0.0))
+    shin = SHININESS
+    if mesa and any(l.enabled and _attenuated_or_spot(l) for l in lights):
+        shin = st.one_of(st.just(128.0), st.floats(0.0, 128.0, exclude_min=True))
+    mats = {"a": draw(material(shin, back=True)), "b": draw(material(shin))}
+    lighting = Lighting(tuple(lights), mats,
+                        LightModel.make(draw(RGBA), draw(st.booleans()), draw(st.booleans())))
+    return Scene(width, height, lighting, mesh, (View(cam),),
+                 draw(st.sampled_from(["smooth", "flat"])), (0.1, 0.2, 0.3))
+
+
+@stress(25)
+@given(image_case())
+def test_images_float32_float64_and_image_gradients(scene):
+    """25 examples. Images are finite; the float64 gradient of an image loss with respect to
+    every lighting parameter is finite; float32 and float64 images agree within 1/255 (and their
+    8-bit framebuffers within 1) at every pixel whose triangle has no vertex within float32
+    rounding of a discontinuity (`near_edges`). Zero-area triangles draw nothing."""
+    geometry = prepare(scene)
+    lighting = scene.lighting
+    key = lighting_key(lighting)
+    imgs = {dt: np.asarray(image(geometry, astype(lighting, dt), key, dt), np.float64)
+            for dt in (F32, F64)}
+    for dt, img in imgs.items():  # interpolation with barycentrics summing to 1 ± ulp
+        eps = 4 * np.finfo(dt).eps
+        assert np.all(np.isfinite(img)) and np.all((img >= -eps) & (img <= 1 + eps)), dt.__name__
+    lm = lighting.light_model
+    flag = near_edges(lighting, geometry.modelview, geometry.eye_positions,
+                      geometry.eye_normals, lm.local_viewer)
+    # (the back color, lit with -n, has the same edges: |n·VP| and |n·h| do not change)
+    frags = geometry.frags
+    bad = np.zeros(frags.height * frags.width, bool)
+    bad[frags.pixel] = flag[frags.vertex].any(axis=1)
+    bad = bad.reshape(frags.height, frags.width)
+    diff = np.abs(imgs[F32] - imgs[F64]).max(axis=-1)
+    assert diff[~bad].max(initial=0) <= 1 / 255, f"max float32-float64 difference {diff[~bad].max()}"
+    q = np.abs(to_uint8(imgs[F32]).astype(int) - to_uint8(imgs[F64]).astype(int)).max(axis=-1)
+    assert q[~bad].max(initial=0) <= 1
+    assert not np.isin(frags.tri, len(scene.mesh.triangles) - np.array([1, 2])).any(), \
+        "a zero-area triangle produced fragments"
+
+    arrays, static = eqx.partition(astype(lighting, F64), eqx.is_array)
+    target = np.random.default_rng(0).uniform(0, 1, imgs[F64].shape)
+    grad = jax.grad(lambda a: jnp.sum((image(geometry, eqx.combine(a, static), key, F64)
+                                       - target) ** 2))(arrays)
+    assert all_finite(grad), f"non-finite image gradients: {bad_leaves(grad)}"
+
+
+# -------------------------------------------------------------------- 3. against Mesa
+@stress(25)
+@given(image_case(48, 36, mesa=True))
+def test_against_mesa(gl, scene):
+    """25 examples: random lights (all kinds, boundary exponents and cutoffs 0, 90, 180),
+    random materials (shininess 0 only without attenuation or spots), both viewer models, one-
+    and two-sided, smooth and flat, scales 1e-3 to 1e4, far plane 9999999, a 48x36 viewport: the
+    model's 8-bit image agrees with Mesa's (helpers.agreement)."""
+    agreement(scene, gl(scene)).assert_ok("model against Mesa")
+
+
+# ------------------------------------------------ 4. the edges, with exact expectations
+BLACK = (0.0, 0.0, 0.0, 1.0)
+WHITE = (1.0, 1.0, 1.0, 1.0)
+
+
+def shade1(lights, P, N, mat: Material, dtype, local_viewer=False, two_side=False,
+           global_ambient=BLACK):
+    """Colors of eye-space vertices P (V, 3), normals N (V, 3), through the specialized and the
+    generic code (which must agree exactly); returns (front, back or None) as float64 numpy."""
+    lighting = astype(Lighting(tuple(lights), {"m": mat},
+                               LightModel.make(global_ambient, local_viewer, two_side)), dtype)
+    out = []
+    for key in (lighting_key(lighting), generic_key(lighting)):
+        f, b = shade_vertices(key, lighting, jnp.asarray(P, dtype), jnp.asarray(N, dtype),
+                              jnp.zeros(len(P), jnp.int32), np.eye(4), ("m",))
+        out.append((np.asarray(f, np.float64), None if b is None else np.asarray(b, np.float64)))
+    np.testing.assert_array_equal(out[0][0], out[1][0])
+    return out[0]
+
+
+DIFFUSE_ONLY = Material.make(ambient=BLACK, diffuse=WHITE, specular=BLACK, emission=BLACK)
+
+
+def _spot_colors(cutoff, exponent, directions, dtype):
+    """A spot at the eye-space origin pointing down -z (no attenuation, white diffuse), vertices
+    at unit distance along `directions` with normals facing it: the color is the spot factor."""
+    u = _unit(directions)
+    spot = Light.make(0, position=(0, 0, 0, 1), spot_direction=(0, 0, -1), spot_cutoff=cutoff,
+                      spot_exponent=exponent, specular=BLACK)
+    return shade1([spot], u, -u, DIFFUSE_ONLY, dtype)[0][:, 0]
+
+
+@pytest.mark.parametrize("dtype", [F32, F64], ids=["float32", "float64"])
+def test_spot_cone_edge_is_strict(dtype):
+    """Mesa's cone: spot = t^exponent where t > cos(cutoff) (strict), cos clamped at 0, else 0.
+    Exact cases: cutoff 0 and t = 1 (on the axis), cutoff 90 and t = 0 (perpendicular): on the
+    edge, unlit; just inside, t^exponent; behind a 90° spot, unlit (regression: float32's
+    cos 90° = -4.4e-8 used to admit t = 0, lighting the whole half-space behind the spot when
+    the exponent was 0); cutoff 180, lit everywhere."""
+    axis, perp, behind = (0, 0, -1), (1, 0, 0), (0, 0, 1)
+    np.testing.assert_array_equal(_spot_colors(0.0, 0.0, [axis, perp, behind], dtype), 0.0)
+    for e in (0.0, 1.0, 128.0):
+        c = _spot_colors(90.0, e, [perp, behind, (0.0, 1.0, 0.0), (1e-3, 0.0, -1.0),
+                                   (1.0, 0.0, -1e-3), axis], dtype)
+        np.testing.assert_array_equal(c[:3], 0.0)          # on the edge and behind: unlit
+        t = np.array([1 / np.sqrt(1 + 1e-6), 1e-3 / np.sqrt(1 + 1e-6), 1.0])
+        np.testing.assert_allclose(c[3:], np.clip(t ** e, 0, 1), rtol=1e-5, atol=1e-30)
+    c = _spot_colors(60.0, 3.0, [(0.8, 0.0, -0.6), (0.6, 0.0, -0.8), (np.sqrt(3), 0, -1.0 - 1e-5)],
+                     dtype)
+    t_edge = (1.0 + 1e-5) / np.hypot(np.sqrt(3), 1.0 + 1e-5)  # cos 60° + 4.3e-6: just inside
+    np.testing.assert_allclose(c, [0.0, 0.8 ** 3, t_edge ** 3], rtol=1e-5)
+    np.testing.assert_array_equal(_spot_colors(180.0, 128.0, [axis, perp, behind], dtype), 1.0)
+    # within float32 rounding of the edge the dtype decides: cos(0.001°) = 1 - 1.5e-10 rounds to
+    # 1 in float32 (as Mesa's cosf does), so the on-axis vertex is on the edge there, inside in
+    # float64.
+    assert _spot_colors(1e-3, 0.0, [axis], dtype)[0] == (0.0 if dtype == F32 else 1.0)
+
+
+@pytest.mark.parametrize("dtype", [F32, F64], ids=["float32", "float64"])
+def test_n_dot_l_edge_has_no_diffuse_and_no_highlight(dtype):
+    """n·VP = 0 exactly (light along +x, normal +z, infinite viewer: n·h = 0.707 > 0): no diffuse
+    and no highlight (f_i = 0), whatever the shininess, on both sides of a two-sided vertex;
+    just over the edge (n·VP = 1e-3) the highlight is on, (n·h)^s, 1 at shininess 0."""
+    light = Light.make(0, position=(1, 0, 0, 0), ambient=(0.2, 0.2, 0.2, 1), diffuse=WHITE,
+                       specular=WHITE)
+    P = np.zeros((3, 3)) + [0, 0, -5]
+    N = np.array([(0, 0, 1), (-1e-3, 0, 1), (1e-3, 0, 1)], np.float64)
+    for s in (0.0, 10.0, 128.0):
+        m = Material.make(ambient=(0.1, 0.2, 0.3, 1), diffuse=(0.5, 0.5, 0.5, 1),
+                          specular=(0.25, 0.25, 0.25, 1), emission=(0.05, 0.05, 0.05, 1),
+                          shininess=s)
+        front, back = shade1([light], P, N, m, dtype, two_side=True,
+                             global_ambient=(0.1, 0.1, 0.1, 1))
+        ambient_only = 0.05 + np.array([0.1, 0.2, 0.3]) * (0.1 + 0.2)  # (0.08, 0.11, 0.14)
+        np.testing.assert_allclose(front[:2], [ambient_only] * 2, rtol=1e-6)
+        np.testing.assert_allclose(back[[0, 2]], [ambient_only] * 2, rtol=1e-6)
+        n = _unit(N[2])
+        ndh = n @ _unit([1.0, 0.0, 1.0])
+        lit = ambient_only + 0.5 * n[0] + 0.25 * (1.0 if s == 0 else ndh ** s)
+        np.testing.assert_allclose(front[2], lit, rtol=2e-5)
+        np.testing.assert_allclose(back[1], lit, rtol=2e-5)  # -N[1] is N[2] mirrored in z
+
+
+@pytest.mark.parametrize("dtype", [F32, F64], ids=["float32", "float64"])
+def test_shininess_zero_and_pow_zero(dtype):
+    """Shininess 0: the highlight factor is 1 wherever n·VP > 0, even where n·h <= 0; shininess
+    s > 0 and n·h = 0 exactly: pow(0, s) = 0. Light along +x, infinite viewer, normal
+    (1, 0, -1)/√2: n·VP = 0.7071, h = (1, 0, 1)/√2, n·h = 0 exactly."""
+    light = Light.make(0, position=(1, 0, 0, 0), diffuse=WHITE, specular=WHITE)
+    P, N = np.array([(0, 0, -5.0), (0, 0, -5.0)]), np.array([(1, 0, -1.0), (3, 0, 4.0)])
+    for s, highlight in ((0.0, [1.0, 1.0]), (5.0, [0.0, None]), (128.0, [0.0, None])):
+        m = Material.make(ambient=BLACK, diffuse=(0.5, 0.5, 0.5, 1), specular=(0.3, 0.3, 0.3, 1),
+                          emission=BLACK, shininess=s)
+        c = shade1([light], P, N, m, dtype)[0][:, 0]
+        ndh1 = _unit([3, 0, 4.0]) @ _unit([1, 0, 1.0])
+        expect = [0.5 / np.sqrt(2) + 0.3 * highlight[0],
+                  0.5 * 0.6 + 0.3 * (1.0 if s == 0 else ndh1 ** s)]
+        np.testing.assert_allclose(c, expect, rtol=2e-6, atol=1e-7)
+
+
+@pytest.mark.parametrize("dtype", [F32, F64], ids=["float32", "float64"])
+def test_safe_pow_edges_and_gradients(dtype):
+    """pow(0, s) = 0 for s > 0, pow(x, 0) = 1 (pow(0, 0) = 1), pow(x, s) = x^s; gradients at the
+    edges are finite (0 at x = 0, where the true derivative in x may be infinite)."""
+    x = jnp.asarray([0.0, 0.0, 0.0, 0.25, 1.0, 0.5], dtype)
+    s = jnp.asarray([0.0, 1e-3, 128.0, 0.5, 128.0, 0.0], dtype)
+    np.testing.assert_allclose(np.asarray(safe_pow(x, s)), [1, 0, 0, 0.5, 1, 1], rtol=1e-6)
+    gx, gs = jax.grad(lambda x, s: jnp.sum(safe_pow(x, s)), argnums=(0, 1))(x, s)
+    assert all_finite((gx, gs))
+    np.testing.assert_array_equal(np.asarray(gx)[:3], 0.0)
+
+
+@pytest.mark.parametrize("dtype", [F32, F64], ids=["float32", "float64"])
+def test_vertex_at_a_positional_light_and_zero_normal(dtype):
+    """A vertex exactly at a positional light: VP = 0, so no diffuse, no highlight, outside any
+    spot (t = 0); only the ambient term, attenuated by 1/k_c. With k_c = 0 GL divides by zero;
+    the model floors the denominator at ATTENUATION_FLOOR, saturating (finitely) the channels
+    the light's ambient reaches (regression: it used to give NaN). A zero normal: no diffuse and
+    no highlight. Values and float64 gradients finite."""
+    m = Material.make(ambient=(0.5, 0.4, 0.0, 1), diffuse=WHITE, specular=WHITE,
+                      emission=(0.1, 0.0, 0.0, 1), shininess=20.0)
+    at = np.array([(1.0, 2.0, -3.0)] * 2)
+    N = np.array([(0, 0, 1.0), (0, 0, 0.0)])
+    for kc, spot, expect_ambient in ((0.5, 180.0, 0.3 / 0.5), (0.0, 180.0, np.inf),
+                                     (0.0, 45.0, 0.0)):
+        light = Light.make(0, position=(1, 2, -3, 1), ambient=(0.3, 0.3, 0.3, 1),
+                           constant_attenuation=kc, quadratic_attenuation=1.0, spot_cutoff=spot,
+                           spot_direction=(0, 0, -1))
+        c = shade1([light], at, N, m, dtype, global_ambient=(0.2, 0.2, 0.2, 1))[0]
+        a_total = 0.2 + expect_ambient
+        expect = np.clip([0.1 + 0.5 * a_total, 0.4 * a_total, 0.0], 0, 1)
+        np.testing.assert_allclose(c, [expect, expect], rtol=1e-6)
+        lighting = astype(Lighting((light,), {"m": m}, LightModel.make()), F64)
+        arrays, static = eqx.partition(lighting, eqx.is_array)
+        g = jax.grad(lambda a, p, n: jnp.sum(shade_vertices(
+            generic_key(lighting), eqx.combine(a, static), p, n, jnp.zeros(2, jnp.int32),
+            np.eye(4), ("m",))[0]), argnums=(0, 1, 2))(arrays, jnp.asarray(at), jnp.asarray(N))
+        assert all_finite(g), bad_leaves(g)
+    assert 1 / ATTENUATION_FLOOR < np.finfo(np.float32).max ** 0.5  # att² stays finite in float32
+
+
+def test_only_zero_area_triangles_draw_nothing():
+    """A mesh of zero-area triangles only (a repeated vertex, collinear vertices, an edge-on
+    one): no fragments, the image is the background, nothing fails."""
+    pos = np.array([(0, 0, 0), (1, 0, 0), (2, 0, 0), (0, 1, 0), (0, 0, 1)], np.float64)
+    tri = np.array([(0, 1, 2), (0, 0, 3), (3, 3, 3)], np.int32)
+    mesh = Mesh(pos, np.array([(0, 0, 1.0)] * 5), np.zeros(5, np.int32), tri,
+                np.full(3, 2, np.int8), np.arange(3, dtype=np.int32), ("m",))
+    cam = Camera.make(width=16, height=12, eye=(0.5, 0.5, 5), center=(0.5, 0.5, 0))
+    scene = Scene(16, 12, Lighting((Light.make(0),), {"m": Material.make()}, LightModel.make()),
+                  mesh, (View(cam),), background=(0.1, 0.2, 0.3))
+    geometry = prepare(scene)
+    assert len(geometry.frags.pixel) == 0
+    front, back = vertex_colors(geometry, scene.lighting)
+    assert front.shape == (0, 3) and back is None
+    img = np.asarray(image(geometry, scene.lighting))
+    np.testing.assert_allclose(img, np.broadcast_to([0.1, 0.2, 0.3], img.shape), rtol=1e-6)
+
+
+def test_cutoff_90_exponent_0_against_mesa(gl):
+    """Regression, against Mesa: a 90° spot with exponent 0 lights exactly the half-space in
+    front of it (Mesa clamps cos(cutoff) at 0); float32 once lit the half behind it too."""
+    quad = Mesh(np.array([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)], np.float64),
+                np.array([(0, 0, 1.0)] * 4), np.zeros(4, np.int32),
+                np.array([(0, 1, 2), (0, 2, 3)], np.int32), np.zeros(2, np.int8),
+                np.zeros(2, np.int32), ("m",))
+    cam = Camera.make("ortho", width=32, height=32, near=0.5, far=10.0, eye=(0, 0, 5),
+                      center=(0, 0, 0))
+    for sd in ((0, 0, 1.0), (1.0, 0, 0), (1.0, 0.3, 0.2)):
+        spot = Light.make(0, position=(0, 0, 1, 1), spot_direction=sd, spot_cutoff=90.0,
+                          spot_exponent=0.0, frame="world")
+        scene = Scene(32, 32, Lighting((spot,), {"m": Material.make()},
+                                       LightModel.make(BLACK)), quad, (View(cam),))
+        agreement(scene, gl(scene)).assert_ok(f"spot direction {sd}")
