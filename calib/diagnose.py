@@ -7,9 +7,14 @@ At the fitted values v̂ the residual's Jacobian J (rows × n, in physical units
   material's diffuse). It is reported as the combination Σ v_j·name_j of the parameters it
   moves. A column of (almost) zero norm is a parameter with no effect on the images at all.
 - uncertainty: σ² = RSS / (N − p) from the N counted pixel channels, Cov = σ² (JᵀJ)⁺ on the
-  identified subspace, a 95% interval v̂ ± 1.96·se per value. These are local (linearized)
-  statements; a second, distant minimum (e.g. a highlight no vertex sees) is not detected by
-  them: `identified` only says the data fix the value locally.
+  identified subspace. Pixel errors are not independent, though: a Gouraud triangle's pixels
+  are set by three vertex colors, and on a flat-lit face every pixel rounds to 8 bits the same
+  way. So Cov is also estimated cluster-robustly, one cluster per triangle (the sandwich
+  B M B with B = (JᵀJ)⁺ and M = Σ_t s_t s_tᵀ of the triangles' scores s_t = J_tᵀ r_t, which
+  the reduced rows give exactly), and each standard error is the larger of the two. The 95%
+  interval is v̂ ± 1.96·se. These are local (linearized) statements; a second, distant
+  minimum (e.g. a highlight no vertex sees) is not detected by them: `identified` only says
+  the data fix the value locally.
 - saturation: clamped colors carry no gradient; the fraction of counted pixel channels at 0 or
   1 is reported for the target and for the fit.
 """
@@ -74,12 +79,17 @@ def identifiability(J: np.ndarray, labels: list, rtol: float = 1e-6):
     return s, identified, combos, [labels[j] for j in np.flatnonzero(dead)]
 
 
+@jax.jit
+def _image(view, state):
+    return image(view.geometry, view_lighting(view, state), view.key, jnp.float64)
+
+
 def _image_errors(problem, result, i: int) -> dict:
     from skimage.metrics import structural_similarity
 
     view = problem.views[i]
     state = result.state
-    pred = np.asarray(image(view.geometry, view_lighting(view, state), view.key, jnp.float64))
+    pred = np.asarray(_image(view, state))
     pred8 = to_uint8(pred) / 255.0
     target, counted = problem.targets[i], problem.counted[i]
     diff = (pred8 - target)[counted] * 255
@@ -93,8 +103,27 @@ def _image_errors(problem, result, i: int) -> dict:
             "pixels": int(counted.sum())}
 
 
-def diagnose(result, rtol: float = 1e-6) -> Diagnosis:
-    """Identifiability, uncertainty and image errors of a FitResult."""
+def row_clusters(problem) -> np.ndarray:
+    """(rows,) the triangle (cluster) of every residual row, numbered across views; prior
+    rows are clusters of their own."""
+    out, offset = [], 0
+    for view in problem.views:
+        if problem.reduce:
+            k, rows = np.asarray(view.A).shape[:2]
+            ids = np.repeat(np.arange(k), rows * 3)
+        else:
+            tri = np.asarray(view.geometry.frags.tri)[np.asarray(view.sel)]
+            _, ids = np.unique(tri, return_inverse=True)
+            ids = ids if problem.loss == "lab" else np.repeat(ids, 3)
+        out.append(ids + offset)
+        offset += int(ids.max()) + 1 if len(ids) else 0
+    if problem.prior is not None:
+        out.append(offset + np.arange(len(problem.prior[0])))
+    return np.concatenate(out)
+
+
+def diagnose(result, rtol: float = 1e-6, images: bool = True) -> Diagnosis:
+    """Identifiability, uncertainty and (with `images`) image errors of a FitResult."""
     problem = result.problem
     labels = problem.params.labels()
     J = jacobian(problem, result.values)
@@ -102,17 +131,24 @@ def diagnose(result, rtol: float = 1e-6) -> Diagnosis:
     n_obs, p = problem.n_values, len(result.values)
     dof = max(n_obs - p, 1)
     sigma2 = result.cost / dof
-    cov = np.full((p, p), np.nan)
+    se = np.full(p, np.nan)
     keep = np.flatnonzero(identified)
     if len(keep):
         Jk = J[:, keep]
-        cov_k = sigma2 * np.linalg.pinv(Jk.T @ Jk, rcond=1e-12)
-        cov[np.ix_(keep, keep)] = cov_k
-    se = np.sqrt(np.clip(np.diag(cov), 0, None))
+        bread = np.linalg.pinv(Jk.T @ Jk, rcond=1e-12)
+        r = np.asarray(problem.residual(result.values))
+        clusters = row_clusters(problem)
+        scores = np.zeros((clusters.max() + 1, len(keep)))
+        np.add.at(scores, clusters, Jk * r[:, None])
+        g = len(np.unique(clusters))
+        meat = scores.T @ scores * (g / max(g - 1, 1)) * ((n_obs - 1) / dof)
+        robust = np.diag(bread @ meat @ bread)
+        se[keep] = np.sqrt(np.clip(np.maximum(sigma2 * np.diag(bread), robust), 0, None))
     se[~identified] = np.nan
     return Diagnosis(labels, result.values, se, result.values - Z95 * se,
                      result.values + Z95 * se, identified, s, combos, dead, float(sigma2), dof,
-                     [_image_errors(problem, result, i) for i in range(len(problem.views))])
+                     [_image_errors(problem, result, i) for i in range(len(problem.views))]
+                     if images else [])
 
 
 def summary(views: list) -> dict:

@@ -114,7 +114,7 @@ class Problem:
     def cost(self, values) -> float:
         """Σ r² of the full quadratic cost (reduction constants added back)."""
         r = np.asarray(self.residual(values))
-        return float(r @ r + (sum(v.const for v in self.views) if self.reduce else 0.0))
+        return float(r @ r + (sum(float(v.const) for v in self.views) if self.reduce else 0.0))
 
     def with_targets(self, targets) -> "Problem":
         """The same fit on other target images (per view, (H, W, 3)): only data changes, so a
@@ -300,7 +300,7 @@ def solve(problem: Problem, solver: str = "lm", max_steps: int = 200, rtol: floa
     x0 = u0 / scale
     leaves, treedef = jax.tree_util.tree_flatten((x0, args))
     key = (problem.config, solver, max_steps, rtol, atol, progress is not None, treedef,
-           tuple((np.shape(x), np.result_type(x).name) for x in leaves))
+           tuple((np.shape(x), jnp.result_type(x).name) for x in leaves))
     t0 = time.perf_counter()
     if key not in _COMPILED:
         _COMPILED[key] = _runner(*key[:6]).lower(x0, args).compile()

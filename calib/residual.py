@@ -53,8 +53,9 @@ class ViewData(eqx.Module):
     d: np.ndarray
     corner: np.ndarray
     front: np.ndarray
-    const: float = eqx.field(static=True)
+    const: float
     n_values: int = eqx.field(static=True)
+    weight: float = eqx.field(static=True, default=1.0)
 
 
 def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: np.ndarray,
@@ -98,7 +99,7 @@ def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: 
     const += float(np.sum(w[:, None] * y ** 2) - np.sum(d ** 2))
     front = frags.front[slots]
     return ViewData(geometry, tuple(eye), tuple(center), key, sel, y, np.sqrt(w),
-                    A, d, corner, front, const, int(counted.sum()) * 3)
+                    A, d, corner, front, const, int(counted.sum()) * 3, float(weight))
 
 
 def _first_index(tri_sel: np.ndarray, slots: np.ndarray, sel: np.ndarray) -> np.ndarray:

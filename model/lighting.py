@@ -17,7 +17,8 @@ Boundaries are NaN-free in values and gradients: a zero normal or a vertex exact
 gives a zero direction (n·VP = 0); pow(x, s) is exp(s log x) for x > 0, 1 for s = 0 and 0 for
 x = 0 < s, with the log never evaluated at 0. The attenuation denominator is floored at
 ATTENUATION_FLOOR: where it is 0 (a vertex exactly at a light with k_c = 0, or attenuation
-(0, 0, 0)) GL divides by zero and saturates (inf), the model saturates with a finite 1e15.
+(0, 0, 0)) GL divides by zero (inf, saturating), the model's attenuation is a finite 1e15 that
+saturates the same channels.
 
 The spot cone is Mesa's: cos(cutoff) clamped to >= 0 (cos 90° is -4.4e-8 in float32, which would
 admit t = 0, the whole half-space behind the spot), then the strict test t > cos(cutoff).

@@ -78,7 +78,8 @@ SCHEMA = {
                  "emission": RGBA, "shininess": float, "back": dict},
     "rig": {"preset": str, "ambient": RGBA, "diffuse": RGBA, "specular": RGBA, "factors": XYZ,
             "view_scale": float, "attenuation": float},
-    "object": {"mesh": str, "material": str, "params": dict, "crease_angle": float},
+    "object": {"mesh": str, "material": str, "params": dict, "crease_angle": float,
+               "scale": float, "translate": XYZ},
     "view": {"target": str, "mask": str, "weight": float},
 }
 SCHEMA["view"].update(SCHEMA["camera"])
@@ -193,8 +194,15 @@ def loads_scene(text: str, base: Path = Path("."), name: str = "<scene>") -> Sce
     objects = doc.get("objects", [])
     if not isinstance(objects, list) or not objects:
         raise SceneError(f"{name}: objects: at least one [[objects]] entry is needed")
-    meshes = [_object(_read(t, "object", f"{name}: objects[{i}]"), base, f"{name}: objects[{i}]")
-              for i, t in enumerate(objects)]
+    meshes = []
+    for i, t in enumerate(objects):
+        values = _read(t, "object", f"{name}: objects[{i}]")
+        scale = values.pop("scale", 1.0)
+        if not scale > 0:
+            raise SceneError(f"{name}: objects[{i}].scale = {scale}: must be > 0")
+        m = _object(values, base, f"{name}: objects[{i}]")
+        offset = np.asarray(values.get("translate", (0.0, 0.0, 0.0)))
+        meshes.append(replace(m, positions=m.positions * scale + offset))
     names = tuple(materials)
     for i, m in enumerate(meshes):
         missing = [n for n in m.material_names if n not in materials]
@@ -223,6 +231,7 @@ def _object(values: dict, base: Path, where: str) -> Mesh:
     if "mesh" not in values:
         raise SceneError(f"{where}.mesh: missing; give an OBJ path or one of the built-in "
                          f"shapes {', '.join(shapes.SHAPES)}")
+    values = {k: v for k, v in values.items() if k != "translate"}
     ref, material = values["mesh"], values.get("material", "default")
     crease = values.get("crease_angle", 30.0)
     try:

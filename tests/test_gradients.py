@@ -39,7 +39,8 @@ SCENE = {
          "specular": [0.2, 0.25, 0.2, 1], "linear_attenuation": 0.2},
     ],
     "objects": [{"mesh": "sphere", "material": "a", "params": {"radius": 1.0}},
-                {"mesh": "box", "material": "b", "params": {"size": 0.8}}],
+                {"mesh": "box", "material": "b", "params": {"size": 0.8},
+                 "translate": [1.2, 0.3, -0.5]}],
 }
 
 

@@ -25,7 +25,8 @@ BASE = {
     "lights": [{"position": [1.0, 2.0, 3.0, 0.0], "diffuse": [0.8, 0.8, 0.8, 1],
                 "specular": [0.6, 0.6, 0.6, 1], "ambient": [0.1, 0.1, 0.1, 1]}],
     "objects": [{"mesh": "sphere", "material": "warm", "params": {"radius": 1.0}},
-                {"mesh": "box", "material": "cool", "params": {"size": 0.9}}],
+                {"mesh": "box", "material": "cool", "params": {"size": 0.9},
+                 "translate": [1.3, -0.4, 0.6]}],
 }
 
 

@@ -1,4 +1,4 @@
-"""Stress tests: random valid OpenGL states, every boundary, against the model's own promises and Mesa.
+"""Stress tests: random valid OpenGL states with every boundary, against the model and Mesa.
 
 Hypothesis draws lighting states with every boundary value GL admits (shininess and spot exponent
 0 and 128, cutoff 0, 90 and 180, zero and unit colors, zero attenuation terms, axis-aligned and
@@ -26,13 +26,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, example, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from helpers import agreement
-from model import (Camera, Light, Lighting, LightModel, Material, Mesh, Scene, View, astype,
-                   generic_key, image, lighting_key, prepare, shade_vertices, to_uint8,
-                   vertex_colors)
+from model import (Camera, Fragments, Light, Lighting, LightModel, Material, Mesh, Scene, View,
+                   ViewGeometry, astype, generic_key, image, lighting_key, prepare,
+                   shade_vertices, to_uint8, vertex_colors)
 from model.lighting import ATTENUATION_FLOOR, safe_pow
 from model.mesh import merge
 from model.shapes import box, sphere
@@ -137,7 +137,7 @@ def near_edges(lighting: Lighting, modelview, P, N, local_viewer: bool) -> np.nd
       - its distance to a positional light is below 1% of their eye-space magnitudes (VP is
         then as uncertain as the rounding over that distance, and s up to 128 amplifies it).
     Zero normals and a vertex exactly at a light are not flagged: both dtypes compute the same
-    exact zeros there, and the tests check that they agree."""
+    exact zeros there (VP = 0, n = 0), so such vertices are held to 1/255 like any other."""
     P, N = np.asarray(P, np.float64), np.asarray(N, np.float64)
     n = _unit(N)
     has_n = np.linalg.norm(N, axis=1) > 0
@@ -253,10 +253,10 @@ def vertex_case(draw):
     return lighting, _f32(P), _f32(N), mat, mv, w
 
 
-@stress(60)
+@stress(150)
 @given(vertex_case())
 def test_vertex_colors_and_every_gradient_finite(case):
-    """60 examples. Both sides' vertex colors are finite and in [0, 1] in float32 and float64;
+    """150 examples. Both sides' vertex colors are finite and in [0, 1] in float32 and float64;
     the float64 gradient of a weighted color sum with respect to EVERY lighting parameter (and
     the vertex positions and normals) is finite; float32 agrees with float64 within 1/255 except
     at vertices within float32 rounding of a discontinuity (`near_edges`)."""
@@ -328,7 +328,7 @@ def boundary_mesh(light_point, mesa: bool = False) -> Mesh:
     nrm = np.array([(0, 1, 0)] * 4 + [(0, 0, 0), (0.3, 0.2, 1.0), (0, 0, 1)] + [(0, 0, 1)] * 3
                    + [(0, 0, 1)] * 5, np.float64)
     tri = np.array([(0, 2, 1), (0, 3, 2), (4, 5, 6), (7, 8, 9), (10, 11, 12), (10, 12, 14),
-                    (10, 11, 14)], np.int32)  # the last two: repeated vertex, collinear
+                    (10, 11, 14)], np.int32)  # the last three: a repeated vertex, collinear
     if mesa:
         tri = tri[[0, 1, 4, 5, 6]]
     return Mesh(pos, nrm, np.zeros(len(pos), np.int32), tri, np.full(len(tri), 2, np.int8),
@@ -338,11 +338,14 @@ def boundary_mesh(light_point, mesa: bool = False) -> Mesh:
 def mesa_light(index: int, scale: float):
     """Random lights without the vertex-exact boundaries that Mesa's float32 matrices cannot
     reproduce: axis-aligned light directions against the box's axis-aligned normals would put
-    whole faces on the n·VP = 0 edge, where Mesa and the model may round to different sides, and
-    a zero spot direction Mesa normalizes to NaN."""
+    whole faces on the n·VP = 0 edge, where Mesa and the model may round to different sides; a
+    zero spot direction, which Mesa normalizes to NaN; attenuation (0, 0, 0) of a positional
+    light, where GL divides by zero (Mesa's inf · 0 is NaN; the model saturates finitely)."""
     generic = st.tuples(COMPONENT, COMPONENT, COMPONENT).filter(lambda v: np.linalg.norm(v) > 0.1)
     return light(index, scale=scale, spot_direction=generic).filter(
-        lambda l: np.all(np.abs(_unit(np.asarray(l.position[:3], np.float64))) > 1e-3))
+        lambda l: np.all(np.abs(_unit(np.asarray(l.position[:3], np.float64))) > 1e-3)
+        and (float(l.position[3]) == 0 or float(l.constant_attenuation) > 0
+             or float(l.linear_attenuation) > 0 or float(l.quadratic_attenuation) > 0))
 
 
 def _attenuated_or_spot(light: Light) -> bool:
@@ -350,6 +353,9 @@ def _attenuated_or_spot(light: Light) -> bool:
            float(light.quadratic_attenuation))
     return float(light.spot_cutoff) != 180.0 or (float(light.position[3]) != 0
                                                  and att != (1.0, 0.0, 0.0))
+
+
+MESA_VIEWS = [(0.6, 0.35), (2.4, -0.5), (4.0, 0.0), (5.3, 1.0)]  # (azimuth, elevation)
 
 
 @st.composite
@@ -367,8 +373,11 @@ def image_case(draw, width=40, height=30, mesa=False):
                 and float(l.position[3]) != 0), np.array([0.5, 1.5, 1.0, 1.0]))
     mesh = merge([SPHERE, BOX, boundary_mesh(_f32(pos[:3] / pos[3] / scale), mesa)], NAMES)
     mesh = replace(mesh, positions=mesh.positions * scale)
-    azimuth = draw(st.floats(0, 2 * np.pi))
-    elevation = draw(st.one_of(st.just(0.0), st.floats(-1.2, 1.2)))  # 0: the quad edge-on
+    if mesa:  # a few fixed views: the model's eager JAX compiles once per array shape
+        azimuth, elevation = draw(st.sampled_from(MESA_VIEWS))
+    else:
+        azimuth = draw(st.floats(0, 2 * np.pi))
+        elevation = draw(st.one_of(st.just(0.0), st.floats(-1.2, 1.2)))  # 0: the quad edge-on
     d = np.array([np.cos(elevation) * np.sin(azimuth), np.sin(elevation),
                   np.cos(elevation) * np.cos(azimuth)])
     center = np.array([0.3, -1.2 if elevation == 0 else 0.0, 0.2]) * scale
@@ -377,25 +386,56 @@ def image_case(draw, width=40, height=30, mesa=False):
                       center=center, up=(0.0, 1.0, 0.0))
     shin = SHININESS
     if mesa and any(l.enabled and _attenuated_or_spot(l) for l in lights):
-        shin = st.one_of(st.just(128.0), st.floats(0.0, 128.0, exclude_min=True))
+        # not 0, nor what float32 flushes to 0 (found: 1.4e-110 became 0 in glMaterialf) or
+        # holds as a denormal (llvmpipe may flush that to 0 inside pow)
+        shin = st.one_of(st.just(128.0), st.floats(1e-6, 128.0))
     mats = {"a": draw(material(shin, back=True)), "b": draw(material(shin))}
     lighting = Lighting(tuple(lights), mats,
                         LightModel.make(draw(RGBA), draw(st.booleans()), draw(st.booleans())))
-    return Scene(width, height, lighting, mesh, (View(cam),),
-                 draw(st.sampled_from(["smooth", "flat"])), (0.1, 0.2, 0.3))
+    shade_model = draw(st.sampled_from(["smooth", "flat"]))
+    return Drawn(Scene(width, height, lighting, mesh, (View(cam),), shade_model, (0.1, 0.2, 0.3)),
+                 scale=scale, azimuth=azimuth, elevation=elevation, shade_model=shade_model)
+
+
+class Drawn:
+    """A drawn scene, reported by what was drawn (a failure report without the mesh arrays)."""
+
+    def __init__(self, scene: Scene, **drawn):
+        self.scene, self.drawn = scene, drawn
+
+    def __repr__(self):
+        return f"Drawn({self.drawn}, lighting={self.scene.lighting!r})"
+
+
+def padded(g: ViewGeometry, vertices: int, fragments: int) -> ViewGeometry:
+    """The same view with its vertex and fragment arrays padded to fixed lengths by repeating
+    entry 0 (a repeated fragment writes the same color to the same pixel): eager JAX then reuses
+    its compiled operations from example to example instead of compiling them per shape."""
+    u, p = len(g.eye_positions), len(g.frags.pixel)
+    iu = np.concatenate([np.arange(u), np.zeros(vertices - u, np.int64)])
+    ip = np.concatenate([np.arange(p), np.zeros(fragments - p, np.int64)])
+    f = g.frags
+    frags = Fragments(f.width, f.height, f.pixel[ip], f.tri[ip], f.vertex[ip], f.bary[ip],
+                      f.ndc[ip], f.front)
+    return ViewGeometry(frags, g.eye_positions[iu], g.eye_normals[iu], g.material[iu],
+                        g.clip[iu], g.modelview, None if g.flat_vertex is None else
+                        g.flat_vertex[ip], g.background, g.material_names)
 
 
 @stress(25)
 @given(image_case())
-def test_images_float32_float64_and_image_gradients(scene):
+def test_images_float32_float64_and_image_gradients(case):
     """25 examples. Images are finite; the float64 gradient of an image loss with respect to
     every lighting parameter is finite; float32 and float64 images agree within 1/255 (and their
     8-bit framebuffers within 1) at every pixel whose triangle has no vertex within float32
     rounding of a discontinuity (`near_edges`). Zero-area triangles draw nothing."""
+    scene = case.scene
     geometry = prepare(scene)
+    assume(len(geometry.frags.pixel) > 0)
+    fixed = padded(geometry, len(scene.mesh.positions), scene.width * scene.height)
     lighting = scene.lighting
     key = lighting_key(lighting)
-    imgs = {dt: np.asarray(image(geometry, astype(lighting, dt), key, dt), np.float64)
+    imgs = {dt: np.asarray(image(fixed, astype(lighting, dt), key, dt), np.float64)
             for dt in (F32, F64)}
     for dt, img in imgs.items():  # interpolation with barycentrics summing to 1 ± ulp
         eps = 4 * np.finfo(dt).eps
@@ -412,12 +452,12 @@ def test_images_float32_float64_and_image_gradients(scene):
     assert diff[~bad].max(initial=0) <= 1 / 255, f"max float32-float64 difference {diff[~bad].max()}"
     q = np.abs(to_uint8(imgs[F32]).astype(int) - to_uint8(imgs[F64]).astype(int)).max(axis=-1)
     assert q[~bad].max(initial=0) <= 1
-    assert not np.isin(frags.tri, len(scene.mesh.triangles) - np.array([1, 2])).any(), \
+    assert not np.isin(frags.tri, len(scene.mesh.triangles) - np.array([1, 2, 3])).any(), \
         "a zero-area triangle produced fragments"
 
     arrays, static = eqx.partition(astype(lighting, F64), eqx.is_array)
     target = np.random.default_rng(0).uniform(0, 1, imgs[F64].shape)
-    grad = jax.grad(lambda a: jnp.sum((image(geometry, eqx.combine(a, static), key, F64)
+    grad = jax.grad(lambda a: jnp.sum((image(fixed, eqx.combine(a, static), key, F64)
                                        - target) ** 2))(arrays)
     assert all_finite(grad), f"non-finite image gradients: {bad_leaves(grad)}"
 
@@ -425,12 +465,12 @@ def test_images_float32_float64_and_image_gradients(scene):
 # -------------------------------------------------------------------- 3. against Mesa
 @stress(25)
 @given(image_case(48, 36, mesa=True))
-def test_against_mesa(gl, scene):
+def test_against_mesa(gl, case):
     """25 examples: random lights (all kinds, boundary exponents and cutoffs 0, 90, 180),
     random materials (shininess 0 only without attenuation or spots), both viewer models, one-
     and two-sided, smooth and flat, scales 1e-3 to 1e4, far plane 9999999, a 48x36 viewport: the
     model's 8-bit image agrees with Mesa's (helpers.agreement)."""
-    agreement(scene, gl(scene)).assert_ok("model against Mesa")
+    agreement(case.scene, gl(case.scene)).assert_ok("model against Mesa")
 
 
 # ------------------------------------------------ 4. the edges, with exact expectations
@@ -444,11 +484,15 @@ def shade1(lights, P, N, mat: Material, dtype, local_viewer=False, two_side=Fals
     generic code (which must agree exactly); returns (front, back or None) as float64 numpy."""
     lighting = astype(Lighting(tuple(lights), {"m": mat},
                                LightModel.make(global_ambient, local_viewer, two_side)), dtype)
+    v = len(P)  # padded to 8 vertices: eager JAX compiles its operations once per shape
+    P = np.concatenate([P, np.repeat(np.asarray(P)[-1:], 8 - v, 0)])
+    N = np.concatenate([N, np.repeat(np.asarray(N)[-1:], 8 - v, 0)])
     out = []
     for key in (lighting_key(lighting), generic_key(lighting)):
         f, b = shade_vertices(key, lighting, jnp.asarray(P, dtype), jnp.asarray(N, dtype),
-                              jnp.zeros(len(P), jnp.int32), np.eye(4), ("m",))
-        out.append((np.asarray(f, np.float64), None if b is None else np.asarray(b, np.float64)))
+                              jnp.zeros(8, jnp.int32), np.eye(4), ("m",))
+        out.append((np.asarray(f, np.float64)[:v],
+                    None if b is None else np.asarray(b, np.float64)[:v]))
     np.testing.assert_array_equal(out[0][0], out[1][0])
     return out[0]
 
@@ -480,7 +524,7 @@ def test_spot_cone_edge_is_strict(dtype):
         np.testing.assert_array_equal(c[:3], 0.0)          # on the edge and behind: unlit
         t = np.array([1 / np.sqrt(1 + 1e-6), 1e-3 / np.sqrt(1 + 1e-6), 1.0])
         np.testing.assert_allclose(c[3:], np.clip(t ** e, 0, 1), rtol=1e-5, atol=1e-30)
-    c = _spot_colors(60.0, 3.0, [(0.8, 0.0, -0.6), (0.6, 0.0, -0.8), (np.sqrt(3), 0, -1.0 - 1e-5)],
+    c = _spot_colors(60.0, 3.0, [(0.9, 0.0, -0.3), (0.6, 0.0, -0.8), (np.sqrt(3), 0, -1.0 - 1e-5)],
                      dtype)
     t_edge = (1.0 + 1e-5) / np.hypot(np.sqrt(3), 1.0 + 1e-5)  # cos 60° + 4.3e-6: just inside
     np.testing.assert_allclose(c, [0.0, 0.8 ** 3, t_edge ** 3], rtol=1e-5)
@@ -513,7 +557,9 @@ def test_n_dot_l_edge_has_no_diffuse_and_no_highlight(dtype):
         ndh = n @ _unit([1.0, 0.0, 1.0])
         lit = ambient_only + 0.5 * n[0] + 0.25 * (1.0 if s == 0 else ndh ** s)
         np.testing.assert_allclose(front[2], lit, rtol=2e-5)
-        np.testing.assert_allclose(back[1], lit, rtol=2e-5)  # -N[1] is N[2] mirrored in z
+        # the back of N[1] has n·VP = +1e-3 but n·h < 0: diffuse, and a highlight only at
+        # shininess 0 (factor 1 wherever n·VP > 0)
+        np.testing.assert_allclose(back[1], ambient_only + 0.5 * n[0] + 0.25 * (s == 0), rtol=2e-5)
 
 
 @pytest.mark.parametrize("dtype", [F32, F64], ids=["float32", "float64"])
