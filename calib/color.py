@@ -131,7 +131,16 @@ def _hue_deg(a: jax.Array, b: jax.Array, s: jax.Array) -> jax.Array:
 
 
 def delta_e_2000(lab1, lab2) -> jax.Array:
-    """CIEDE2000 ΔE00 between L*a*b* arrays (..., 3) (broadcast), kL = kC = kH = 1 -> (...).
+    """CIEDE2000 ΔE00 between L*a*b* arrays (..., 3) (broadcast), kL = kC = kH = 1 -> (...):
+    the Euclidean norm of `delta_e_2000_terms`."""
+    t = delta_e_2000_terms(lab1, lab2)
+    return _safe_sqrt(jnp.sum(t * t, axis=-1))
+
+
+def delta_e_2000_terms(lab1, lab2) -> jax.Array:
+    """(..., 3) terms whose squares sum to ΔE00²: the rotation term completed to a square,
+        ( ΔL'/S_L,  ΔC'/S_C + (R_T/2) ΔH'/S_H,  sqrt(1 − R_T²/4) ΔH'/S_H ),
+    smooth where ΔE00 itself (a norm) is not, at ΔE00 = 0: a least-squares residual.
 
     Sharma, Wu & Dalal (2005), Eqs. (1)-(22), hue angles in degrees:
       C_i = |(a_i, b_i)|,  G = (1 - sqrt(C̄^7 / (C̄^7 + 25^7))) / 2,  C̄ = (C_1 + C_2) / 2
@@ -186,17 +195,25 @@ def delta_e_2000(lab1, lab2) -> jax.Array:
     rt = -jnp.sin(rad(2.0 * dtheta)) * rc
 
     tl, tc, th = dL / sl, dC / sc, dH / sh
-    return _safe_sqrt(tl * tl + tc * tc + th * th + rt * tc * th)
+    return jnp.stack([tl, tc + 0.5 * rt * th, jnp.sqrt(1.0 - 0.25 * rt * rt) * th], axis=-1)
+
+
+def _stacked_lab(c1, c2):
+    """Both sRGB colours through one stacked srgb_to_lab call, so bit-equal inputs give
+    bit-equal L*a*b* (hence ΔE = 0 and gradient 0) even when only one argument is traced (a
+    traced pow can differ from an untraced one in the last ulp)."""
+    c1, c2 = _float(c1), _float(c2)
+    dt = jnp.result_type(c1, c2)
+    return srgb_to_lab(jnp.stack(jnp.broadcast_arrays(c1.astype(dt), c2.astype(dt))))
 
 
 def delta_e_2000_srgb(c1, c2) -> jax.Array:
-    """CIEDE2000 between sRGB-encoded colours (..., 3) (broadcast), via D65 L*a*b* -> (...).
-
-    Both colours go through one stacked srgb_to_lab call, so bit-equal inputs give bit-equal
-    L*a*b* (hence ΔE = 0 and gradient 0) even when only one argument is traced (a traced pow
-    can differ from an untraced one in the last ulp).
-    """
-    c1, c2 = _float(c1), _float(c2)
-    dt = jnp.result_type(c1, c2)
-    lab = srgb_to_lab(jnp.stack(jnp.broadcast_arrays(c1.astype(dt), c2.astype(dt))))
+    """CIEDE2000 between sRGB-encoded colours (..., 3) (broadcast), via D65 L*a*b* -> (...)."""
+    lab = _stacked_lab(c1, c2)
     return delta_e_2000(lab[0], lab[1])
+
+
+def delta_e_2000_srgb_terms(c1, c2) -> jax.Array:
+    """`delta_e_2000_terms` of sRGB-encoded colours (..., 3) -> (..., 3)."""
+    lab = _stacked_lab(c1, c2)
+    return delta_e_2000_terms(lab[0], lab[1])

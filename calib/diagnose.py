@@ -114,7 +114,7 @@ def row_clusters(problem) -> np.ndarray:
         else:
             tri = np.asarray(view.geometry.frags.tri)[np.asarray(view.sel)]
             _, ids = np.unique(tri, return_inverse=True)
-            ids = ids if problem.loss == "lab" else np.repeat(ids, 3)
+            ids = np.repeat(ids, 3)
         out.append(ids + offset)
         offset += int(ids.max()) + 1 if len(ids) else 0
     if problem.prior is not None:

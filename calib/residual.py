@@ -27,7 +27,7 @@ from model.render import ViewGeometry, vertex_colors
 from model.scene import resolve_lighting
 from model.state import Lighting
 
-from .color import delta_e_2000_srgb
+from .color import delta_e_2000_srgb_terms
 
 LOSSES = ("rgb", "lab", "robust")
 
@@ -134,13 +134,14 @@ def reduced_rows(view: ViewData, state, dtype) -> jnp.ndarray:
 
 
 def full_rows(view: ViewData, state, dtype, loss: str = "rgb", scale: float = 2.0 / 255) -> jnp.ndarray:
-    """The per-pixel residual of one view under `loss`:
-    rgb: √w (ĉ − y) per channel; lab: √w ΔE00(ĉ, y) per pixel; robust: Huber with `scale`."""
+    """The per-pixel residual of one view under `loss`, three rows per pixel:
+    rgb: √w (ĉ − y) per channel; lab: √w times the three terms whose squares sum to
+    ΔE00(ĉ, y)² (smooth at ΔE00 = 0, where ΔE00 itself is not); robust: Huber with `scale`."""
     pred = predict(view, state, dtype)
     y = jnp.asarray(view.target, dtype)
     sw = jnp.asarray(view.sqrt_w, dtype)
     if loss == "lab":
-        return sw * delta_e_2000_srgb(pred, y)
+        return (sw[:, None] * delta_e_2000_srgb_terms(pred, y)).reshape(-1)
     r = sw[:, None] * (pred - y)
     if loss == "robust":
         a = jnp.abs(r)

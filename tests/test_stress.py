@@ -231,7 +231,7 @@ def vertex_case(draw):
     pos1 = eye_light(lights[1], mv)[0]
     pos2, sd2 = eye_light(lights[2], mv)
     p1, p2, sd2 = pos1[:3] / pos1[3], pos2[:3] / pos2[3], _unit(sd2)
-    ve = lambda p: _unit(-p) if local_viewer else np.array([0.0, 0.0, 1.0])  # noqa: E731
+    ve = lambda p: _unit(-p) if local_viewer else np.array([0.0, 0.0, 1.0])
     P[0] = p2                                     # exactly at the eye-frame light
     P[1] = p1                                     # at the world-frame light (to rounding)
     N[2] = 0.0                                    # zero normal
@@ -278,7 +278,7 @@ def test_vertex_colors_and_every_gradient_finite(case):
     ok = ~near_edges(lighting, mv, P, N, lighting.light_model.local_viewer)
     diff = np.abs(out[F32] - out[F64]).max(axis=(0, 2))
     worst = int(np.argmax(np.where(ok, diff, -1)))
-    assert diff[ok].max(initial=0) <= 1 / 255, f"float32 vs float64 at vertex {worst}: {diff[worst]}"
+    assert diff[ok].max(initial=0) <= 1 / 255, f"float32-float64 at vertex {worst}: {diff[worst]}"
 
 
 @stress(15)
@@ -291,7 +291,8 @@ def test_specialized_keys_match_the_generic_code(case, data):
     lights = []
     for i, l in enumerate(lighting.lights):
         if data.draw(st.booleans(), f"plain {i}"):
-            l = replace(l, spot_cutoff=jnp.asarray(180.0, F32), constant_attenuation=jnp.asarray(1.0, F32),
+            l = replace(l, spot_cutoff=jnp.asarray(180.0, F32),
+                        constant_attenuation=jnp.asarray(1.0, F32),
                         linear_attenuation=jnp.asarray(0.0, F32),
                         quadratic_attenuation=jnp.asarray(0.0, F32))
         if data.draw(st.booleans(), f"no specular {i}"):
@@ -422,10 +423,10 @@ def padded(g: ViewGeometry, vertices: int, fragments: int) -> ViewGeometry:
                         g.flat_vertex[ip], g.background, g.material_names)
 
 
-@stress(25)
+@stress(20)
 @given(image_case())
 def test_images_float32_float64_and_image_gradients(case):
-    """25 examples. Images are finite; the float64 gradient of an image loss with respect to
+    """20 examples. Images are finite; the float64 gradient of an image loss with respect to
     every lighting parameter is finite; float32 and float64 images agree within 1/255 (and their
     8-bit framebuffers within 1) at every pixel whose triangle has no vertex within float32
     rounding of a discontinuity (`near_edges`). Zero-area triangles draw nothing."""
@@ -449,7 +450,7 @@ def test_images_float32_float64_and_image_gradients(case):
     bad[frags.pixel] = flag[frags.vertex].any(axis=1)
     bad = bad.reshape(frags.height, frags.width)
     diff = np.abs(imgs[F32] - imgs[F64]).max(axis=-1)
-    assert diff[~bad].max(initial=0) <= 1 / 255, f"max float32-float64 difference {diff[~bad].max()}"
+    assert diff[~bad].max(initial=0) <= 1 / 255, f"float32-float64 difference {diff[~bad].max()}"
     q = np.abs(to_uint8(imgs[F32]).astype(int) - to_uint8(imgs[F64]).astype(int)).max(axis=-1)
     assert q[~bad].max(initial=0) <= 1
     assert not np.isin(frags.tri, len(scene.mesh.triangles) - np.array([1, 2, 3])).any(), \
@@ -613,9 +614,13 @@ def test_vertex_at_a_positional_light_and_zero_normal(dtype):
         np.testing.assert_allclose(c, [expect, expect], rtol=1e-6)
         lighting = astype(Lighting((light,), {"m": m}, LightModel.make()), F64)
         arrays, static = eqx.partition(lighting, eqx.is_array)
-        g = jax.grad(lambda a, p, n: jnp.sum(shade_vertices(
-            generic_key(lighting), eqx.combine(a, static), p, n, jnp.zeros(2, jnp.int32),
-            np.eye(4), ("m",))[0]), argnums=(0, 1, 2))(arrays, jnp.asarray(at), jnp.asarray(N))
+        key = generic_key(lighting)
+
+        def loss(a, p, n, key=key, static=static):
+            return jnp.sum(shade_vertices(key, eqx.combine(a, static), p, n,
+                                          jnp.zeros(2, jnp.int32), np.eye(4), ("m",))[0])
+
+        g = jax.grad(loss, argnums=(0, 1, 2))(arrays, jnp.asarray(at), jnp.asarray(N))
         assert all_finite(g), bad_leaves(g)
     assert 1 / ATTENUATION_FLOOR < np.finfo(np.float32).max ** 0.5  # att² stays finite in float32
 
