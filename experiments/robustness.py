@@ -1,0 +1,232 @@
+"""Fit robustness: from many random starts inside the bounds, do fits reach one optimum?
+
+For each case a truth scene is rendered by the model in float64 and rounded to 8 bits (the
+target a user saves); the fit starts from `n` random points inside `Params.bounds()` (colors
+uniform in [0, 1], shininess uniform in [0, 128]) with no initialization scan, and every start
+reuses one compiled solve (`solve(problem, start=values)`, the same Problem). A run reaches
+"the" optimum when
+
+    cost <= best · (1 + COST_RTOL)   and   |v − v_best| <= VALUE_TOL · max(1, |v_best|)  (all v)
+
+with `best` the lowest cost of all runs. The cases:
+
+- spot       two spheres under a spot light and an attenuated light, both materials' ambient
+             and diffuse free (12 values): identifiable, nearly linear.
+- highlight  one sphere with a visible highlight, its ambient, diffuse, specular and shininess
+             free (10 values): identifiable, nonlinear in the shininess.
+- spot-full  the spot scene with every material value free (20 values); the cool sphere's
+             highlight is faint, so this case shows what a weakly identified shininess does
+             to the basin of attraction (reported, not required to reach 95%).
+
+    python experiments/robustness.py [--starts 100] [--cases spot highlight spot-full]
+        [--out docs/robustness.json] [--figure docs/figures/robustness.png]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+import tomli_w  # noqa: E402
+
+import model  # noqa: E402,F401  (float64)
+from calib.fit import setup, solve  # noqa: E402
+from calib.params import Params, make_state  # noqa: E402
+from model import Material, loads_scene, render, to_uint8  # noqa: E402
+from model.state import Lighting  # noqa: E402
+
+COST_RTOL = 1e-6
+VALUE_TOL = 1e-3
+MATERIAL_FIELDS = ("ambient", "diffuse", "specular", "shininess")
+
+SPOT = {  # two spheres, a spot light and an attenuated positional light (as tests/test_fit.py)
+    "viewport": {"width": 160, "height": 120},
+    "camera": {"fovy": 40.0, "near": 1.0, "far": 50.0, "eye": [2.5, 1.8, 4.0],
+               "center": [0, 0, 0]},
+    "light_model": {"ambient": [0.1, 0.1, 0.1, 1], "local_viewer": True},
+    "materials": {
+        "warm": {"ambient": [0.25, 0.15, 0.1, 1], "diffuse": [0.7, 0.45, 0.3, 1],
+                 "specular": [0.5, 0.5, 0.4, 1], "shininess": 24.0},
+        "cool": {"ambient": [0.1, 0.15, 0.25, 1], "diffuse": [0.25, 0.45, 0.75, 1],
+                 "specular": [0.3, 0.3, 0.3, 1], "shininess": 8.0}},
+    "lights": [
+        {"position": [0.0, 3.0, 2.0, 1.0], "frame": "world", "spot_direction": [0, -1.5, -1],
+         "spot_cutoff": 35.0, "spot_exponent": 6.0, "diffuse": [1, 0.9, 0.8, 1],
+         "specular": [1, 1, 1, 1], "linear_attenuation": 0.1, "quadratic_attenuation": 0.05},
+        {"position": [-2, 1, 2, 1], "frame": "world", "constant_attenuation": 0.5,
+         "linear_attenuation": 0.2, "diffuse": [0.5, 0.5, 0.6, 1], "specular": [0.6, 0.6, 0.6, 1]}],
+    "objects": [{"mesh": "sphere", "material": "warm",
+                 "params": {"radius": 1.0, "segments": 48, "rings": 24}},
+                {"mesh": "sphere", "material": "cool",
+                 "params": {"radius": 0.7, "segments": 40, "rings": 20},
+                 "translate": [1.5, -0.3, 0.5]}]}
+
+HIGHLIGHT = {  # one painted sphere, one white positional light up and to the right of the eye
+    "viewport": {"width": 96, "height": 96},
+    "camera": {"fovy": 30.0, "near": 1.0, "far": 20.0, "eye": [0.0, 0.0, 5.0],
+               "center": [0, 0, 0]},
+    "light_model": {"ambient": [0.2, 0.2, 0.2, 1], "local_viewer": True},
+    "materials": {"paint": {"ambient": [0.3, 0.15, 0.1, 1], "diffuse": [0.6, 0.3, 0.2, 1],
+                            "specular": [0.5, 0.5, 0.45, 1], "shininess": 24.0}},
+    "lights": [{"position": [2.0, 2.5, 4.0, 1.0], "frame": "world", "diffuse": [1, 1, 1, 1],
+                "specular": [1, 1, 1, 1]}],
+    "objects": [{"mesh": "sphere", "material": "paint",
+                 "params": {"radius": 1.0, "segments": 48, "rings": 24}}]}
+
+ALL = [f"materials.*.{f}" for f in MATERIAL_FIELDS]
+CASES = {
+    "spot": (SPOT, ["materials.*.ambient", "materials.*.diffuse"]),
+    "highlight": (HIGHLIGHT, ALL),
+    "spot-full": (SPOT, ALL),
+}
+
+
+def with_size(doc: dict, width: int, height: int) -> dict:
+    return {**doc, "viewport": {"width": width, "height": height}}
+
+
+def at_defaults(scene, fields=MATERIAL_FIELDS):
+    """`scene` with its materials' `fields` at OpenGL's defaults (the fit's base state)."""
+    gl = Material.make()
+    mats = {k: dataclasses.replace(m, **{f: getattr(gl, f) for f in fields})
+            for k, m in scene.lighting.materials.items()}
+    return dataclasses.replace(scene, lighting=Lighting(scene.lighting.lights, mats,
+                                                        scene.lighting.light_model))
+
+
+def make_problem(doc: dict, free: list[str], quantize: bool = True):
+    """(problem, true values): the truth rendered in float64 (rounded to 8 bits if
+    `quantize`), the fit set up on the scene with the free fields at GL defaults."""
+    truth = loads_scene(tomli_w.dumps(doc))
+    img = render(truth, dtype=np.float64)
+    target = to_uint8(img) / 255.0 if quantize else np.asarray(img, np.float64)
+    fields = sorted({p.rsplit(".", 1)[1] for p in free})
+    problem = setup(at_defaults(truth, fields), free, targets=[target])
+    true = Params(make_state(truth), problem.params.groups).start_values()
+    return problem, true
+
+
+def random_starts(problem, n: int, seed: int = 0) -> np.ndarray:
+    """(n, p) physical start values drawn uniformly inside `problem.params.bounds()`."""
+    b = np.array(problem.params.bounds(), float)
+    if not np.all(np.isfinite(b)):
+        raise ValueError("random starts need finite bounds for every free value")
+    return np.random.default_rng(seed).uniform(b[:, 0], b[:, 1], size=(n, len(b)))
+
+
+def run_starts(problem, starts: np.ndarray) -> dict:
+    """Fit from every row of `starts`; values (n, p), costs, status, steps, seconds."""
+    out = {"values": [], "cost": [], "status": [], "steps": [], "seconds": [], "compile_s": 0.0}
+    for s in starts:
+        t0 = time.perf_counter()
+        r = solve(problem, start=s)
+        out["seconds"].append(time.perf_counter() - t0)
+        out["compile_s"] += r.compile_s
+        out["values"].append(r.values)
+        out["cost"].append(r.cost)
+        out["status"].append(r.status)
+        out["steps"].append(r.steps)
+    out["values"] = np.array(out["values"])
+    out["cost"] = np.array(out["cost"])
+    return out
+
+
+def same_optimum(values: np.ndarray, costs: np.ndarray, cost_rtol: float = COST_RTOL,
+                 value_tol: float = VALUE_TOL) -> tuple[np.ndarray, np.ndarray]:
+    """(mask (n,) of runs at the best run's optimum, the best run's values)."""
+    best = int(np.argmin(costs))
+    vb = values[best]
+    close_cost = costs <= costs[best] * (1 + cost_rtol) + 1e-15
+    close_values = np.all(np.abs(values - vb) <= value_tol * np.maximum(1.0, np.abs(vb)), axis=1)
+    return close_cost & close_values, vb
+
+
+def study(name: str, n: int, seed: int = 0, size=None) -> dict:
+    doc, free = CASES[name]
+    if size is not None:
+        doc = with_size(doc, *size)
+    t0 = time.perf_counter()
+    problem, true = make_problem(doc, free)
+    setup_s = time.perf_counter() - t0
+    starts = random_starts(problem, n, seed)
+    runs = run_starts(problem, starts)
+    ok, vb = same_optimum(runs["values"], runs["cost"])
+    labels = problem.params.labels()
+    miss = np.flatnonzero(~ok)
+    return {
+        "case": name, "free": free, "values": len(labels), "starts": n, "seed": seed,
+        "size": [problem.scene.width, problem.scene.height],
+        "same_optimum": float(ok.mean()), "converged": float(np.mean(
+            [s == "successful" for s in runs["status"]])),
+        "best_cost": float(runs["cost"].min()),
+        "best_minus_truth_max": float(np.abs(vb - true).max()),
+        "spread_at_optimum": float(np.abs(runs["values"][ok] - vb).max()) if ok.any() else None,
+        "steps_median": float(np.median(runs["steps"])),
+        "setup_s": setup_s, "compile_s": runs["compile_s"],
+        "solve_s_median": float(np.median(runs["seconds"])),
+        "total_s": float(time.perf_counter() - t0),
+        "labels": labels, "truth": true.tolist(), "best": vb.tolist(),
+        "misses": [{"start": starts[i].tolist(), "cost": float(runs["cost"][i]),
+                    "values": runs["values"][i].tolist(), "status": runs["status"][i]}
+                   for i in miss],
+        "_costs": runs["cost"], "_starts": starts, "_values": runs["values"], "_ok": ok,
+    }
+
+
+def figure(results: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(results), figsize=(3.6 * len(results), 3.0), squeeze=False)
+    for ax, r in zip(axes[0], results):
+        rel = np.maximum((r["_costs"] - r["best_cost"]) / r["best_cost"], 1e-16)
+        ax.hist(np.log10(rel), bins=np.linspace(-16, 2, 37), color="tab:blue")
+        ax.axvline(np.log10(COST_RTOL), color="k", ls="--", lw=1)
+        ax.set_title(f"{r['case']}: {r['same_optimum']:.0%} of {r['starts']} starts", fontsize=9)
+        ax.set_xlabel("log10((cost − best) / best)", fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[0][0].set_ylabel("starts", fontsize=8)
+    fig.suptitle("python experiments/robustness.py --starts 100", fontsize=8, y=0.02,
+                 va="bottom")
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--starts", type=int, default=100)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
+    p.add_argument("--out", type=Path, default=ROOT / "docs" / "robustness.json")
+    p.add_argument("--figure", type=Path, default=ROOT / "docs" / "figures" / "robustness.png")
+    args = p.parse_args(argv)
+    results = []
+    for name in args.cases:
+        r = study(name, args.starts, args.seed)
+        results.append(r)
+        print(f"{name:10s} {r['values']:3d} values  same optimum {r['same_optimum']:6.1%}  "
+              f"converged {r['converged']:6.1%}  best−truth {r['best_minus_truth_max']:.4f}  "
+              f"spread {r['spread_at_optimum']:.1e}  median {r['solve_s_median']:.2f} s/solve  "
+              f"total {r['total_s']:.0f} s", flush=True)
+    figure(results, args.figure)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps([{k: v for k, v in r.items() if not k.startswith("_")}
+                                    for r in results], indent=1) + "\n")
+    print(f"wrote {args.out} and {args.figure}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
