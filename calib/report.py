@@ -15,14 +15,10 @@ import tomli_w
 from . import __version__
 from .diagnose import summary
 from .io import atomic_write
-from .params import leaf_getter, field_of
+from .params import field_of, leaf_getter
+from .presets import f32_float
 
 SCHEMA = 1
-
-
-def f32(x) -> float:
-    """The shortest decimal that reads back as the same float32 (what a GL program holds)."""
-    return float(np.format_float_positional(np.float32(x), unique=True, trim="0"))
 
 
 def _sha256(path) -> str:
@@ -41,7 +37,7 @@ def parameter_table(result, diagnosis) -> dict:
         start += g.size
         out[g.label] = {
             "paths": list(g.paths),
-            "value": [f32(v) for v in result.values[s]],
+            "value": [f32_float(v) for v in result.values[s]],
             "stderr": _none_if_nan(diagnosis.stderr[s]),
             "ci_low": _none_if_nan(diagnosis.ci_low[s]),
             "ci_high": _none_if_nan(diagnosis.ci_high[s]),
@@ -90,7 +86,7 @@ def _set(doc: dict, path: str, leaf, first_light: int) -> None:
     else:
         table = doc.setdefault("light_model", {})
     leaf = np.asarray(leaf)
-    table[field] = f32(leaf) if leaf.ndim == 0 else [f32(x) for x in leaf]
+    table[field] = f32_float(leaf) if leaf.ndim == 0 else [f32_float(x) for x in leaf]
 
 
 def fitted_scene_text(scene_path, out_path, result, rep: dict) -> str:
