@@ -2,7 +2,10 @@
 
 `rasterize` finds, for every pixel center, the nearest triangle (depth test GL_LESS, earlier
 triangle wins ties, as in draw order) with llvmpipe's rules: window coordinates snapped to
-1/256 pixel, edge functions in exact integers, a tie rule for pixel centers on an edge.
+1/256 pixel, edge functions in exact integers, a tie rule for pixel centers on an edge. Each
+triangle's pixel rows are solved for their exact span (the edge functions are linear along a
+row), so the work is proportional to the fragments drawn; depth comes from the triangle's
+plane in window space and is resolved in one z-buffer pass of (24-bit depth, triangle) keys.
 Triangles crossing the near plane (or far outside the viewport) are clipped in clip space.
 Visibility is discrete and independent of lighting, so it is computed once and cached.
 
@@ -21,7 +24,7 @@ import numpy as np
 
 SUBPIXEL = 256            # llvmpipe snaps window coordinates to 1/256 pixel
 GUARD = 1 << 18           # window coordinates kept within ±GUARD pixels (exact int64 edges)
-FRAGMENT_BUDGET = 1 << 22  # candidate fragments per vectorized batch
+FRAGMENT_BUDGET = 1 << 22  # fragments per vectorized batch
 DEPTH_MAX = (1 << 24) - 1  # a 24-bit depth buffer, as OSMesa gives: depths compare quantized
 
 
@@ -132,6 +135,20 @@ def _edge_bias(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.where(owns, 0, 1).astype(np.int64)
 
 
+def _depth_plane(win: np.ndarray) -> np.ndarray:
+    """(K, 3) (a, b, c) with z_ndc = a x_ndc + b y_ndc + c over each triangle (K, 3, 3) of NDC
+    vertices: depth is affine in window space. A triangle degenerate in floating point (its
+    snapped area can still be non-zero) gets its mean depth."""
+    e1, e2 = win[:, 1] - win[:, 0], win[:, 2] - win[:, 0]
+    det = e1[:, 0] * e2[:, 1] - e2[:, 0] * e1[:, 1]
+    ok = det != 0
+    d = np.where(ok, det, 1.0)
+    a = np.where(ok, (e1[:, 2] * e2[:, 1] - e2[:, 2] * e1[:, 1]) / d, 0.0)
+    b = np.where(ok, (e1[:, 0] * e2[:, 2] - e2[:, 0] * e1[:, 2]) / d, 0.0)
+    c = np.where(ok, win[:, 0, 2] - a * win[:, 0, 0] - b * win[:, 0, 1], win[:, :, 2].mean(1))
+    return np.stack([a, b, c], axis=1)
+
+
 def rasterize(clip: np.ndarray, triangles: np.ndarray, width: int, height: int) -> Fragments:
     """Visible fragments of triangles (T, 3) with vertex clip coordinates (V, 4).
 
@@ -148,7 +165,8 @@ def rasterize(clip: np.ndarray, triangles: np.ndarray, width: int, height: int) 
     front = np.zeros(T, bool)
     front[src[area > 0]] = True
     keep = area != 0
-    fx, fy, src = fx[keep], fy[keep], src[keep]
+    fx, fy, src, win = fx[keep], fy[keep], src[keep], win[keep]
+    plane = _depth_plane(win)
     flip = area[keep] < 0                                   # make every triangle CCW
     fx[flip] = fx[flip][:, [0, 2, 1]]
     fy[flip] = fy[flip][:, [0, 2, 1]]
@@ -158,43 +176,44 @@ def rasterize(clip: np.ndarray, triangles: np.ndarray, width: int, height: int) 
     x1 = np.clip((fx.max(1) - half) // SUBPIXEL, -1, width - 1)
     y0 = np.clip(-((half - fy.min(1)) // SUBPIXEL), 0, height)
     y1 = np.clip((fy.max(1) - half) // SUBPIXEL, -1, height - 1)
-    bw, bh = np.maximum(x1 - x0 + 1, 0), np.maximum(y1 - y0 + 1, 0)
-    count = bw * bh
+    # one span per (triangle, pixel row): for a row the three edge functions are linear in the
+    # pixel column, E_i = A_i (S px + S/2) + B_i, so E_i >= bias_i bounds px exactly
+    rows = np.maximum(y1 - y0 + 1, 0)
+    k = np.repeat(np.arange(len(rows)), rows)
+    py = y0[k] + np.arange(rows.sum()) - np.repeat(np.cumsum(rows) - rows, rows)
+    cy = (py * SUBPIXEL + half)[:, None]
+    ax, ay = fx[k], fy[k]
+    bx, by = np.roll(fx, -1, 1)[k], np.roll(fy, -1, 1)[k]
+    A = ay - by                                              # (R, 3) coefficient of cx
+    rhs = bias[k] - (bx - ax) * (cy - ay) - A * (half - ax)  # need A·S·px >= rhs
+    den = A * SUBPIXEL
+    safe = np.where(den == 0, 1, den)
+    lo = np.where(den > 0, -((-rhs) // safe), np.iinfo(np.int64).min)   # ceil for A > 0
+    hi = np.where(den < 0, rhs // safe, np.iinfo(np.int64).max)          # floor for A < 0
+    never = np.any((den == 0) & (rhs > 0), axis=1)
+    lo = np.maximum(lo.max(axis=1), x0[k])
+    hi = np.minimum(hi.min(axis=1), x1[k])
+    n = np.where(never, 0, np.maximum(hi - lo + 1, 0))
     ctri = clip[triangles]
-    found_pix, found_src, found_z = [], [], []
+    nearest = np.full(width * height, np.iinfo(np.int64).max)  # 24-bit depth << 32 | triangle
     start = 0
-    while start < len(count):
-        stop = start + max(1, int(np.searchsorted(np.cumsum(count[start:]), FRAGMENT_BUDGET)))
-        sel = np.arange(start, min(stop, len(count)))
+    while start < len(n):
+        stop = start + max(1, int(np.searchsorted(np.cumsum(n[start:]), FRAGMENT_BUDGET)))
+        sel = np.arange(start, min(stop, len(n)))
         start = sel[-1] + 1
-        n = count[sel]
-        if n.sum() == 0:
+        m = n[sel]
+        if m.sum() == 0:
             continue
-        k = np.repeat(sel, n)
-        local = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
-        px = x0[k] + local % bw[k]
-        py = y0[k] + local // bw[k]
-        cx, cy = px * SUBPIXEL + half, py * SUBPIXEL + half
-        ax, ay = fx[k], fy[k]
-        bx, by = np.roll(fx, -1, 1)[k], np.roll(fy, -1, 1)[k]
-        e = (bx - ax) * (cy[:, None] - ay) - (by - ay) * (cx[:, None] - ax)
-        hit = np.all(e >= bias[k], axis=1)
-        px, py, t = px[hit], py[hit], src[k[hit]]
-        uv = np.stack([(px + 0.5) * 2 / width - 1, (py + 0.5) * 2 / height - 1], axis=1)
-        b = _homogeneous_bary(np, ctri[t], uv)
-        z = np.einsum("pk,pk->p", b, ctri[t][..., 2]) / np.einsum("pk,pk->p", b, ctri[t][..., 3])
+        r = np.repeat(sel, m)
+        px = lo[r] + np.arange(m.sum()) - np.repeat(np.cumsum(m) - m, m)
+        q = k[r]
+        a, b, c = plane[q].T
+        z = a * ((px + 0.5) * 2 / width - 1) + b * ((py[r] + 0.5) * 2 / height - 1) + c
         ok = (z >= -1) & (z < 1)
-        found_pix.append(((height - 1 - py) * width + px)[ok])
-        found_src.append(t[ok])
-        found_z.append(z[ok])
-    pix = np.concatenate(found_pix) if found_pix else np.zeros(0, np.int64)
-    tri = np.concatenate(found_src) if found_src else np.zeros(0, np.int64)
-    z = np.concatenate(found_z) if found_z else np.zeros(0)
-    order = np.lexsort((tri, np.rint((z + 1) / 2 * DEPTH_MAX), pix))
-    pix, tri = pix[order], tri[order]
-    first = np.ones(len(pix), bool)
-    first[1:] = pix[1:] != pix[:-1]
-    pix, tri = pix[first], tri[first]
+        depth = np.rint((z[ok] + 1) / 2 * DEPTH_MAX).astype(np.int64)
+        np.minimum.at(nearest, ((height - 1 - py[r]) * width + px)[ok], (depth << 32) | src[q][ok])
+    pix = np.flatnonzero(nearest != np.iinfo(np.int64).max)
+    tri = nearest[pix] & 0xFFFFFFFF
     row, col = np.divmod(pix, width)
     uv = np.stack([(col + 0.5) * 2 / width - 1, (height - 1 - row + 0.5) * 2 / height - 1], axis=1)
     return Fragments(width, height, pix.astype(np.int64), tri.astype(np.int32),
