@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import lineax as lx
 import numpy as np
 import optimistix as optx
 
@@ -28,10 +29,32 @@ from .io import read_image
 from .params import Params, State, field_of, make_state, select
 from .residual import LOSSES, ViewData, full_rows, prepare_view, reduced_rows
 
+class _TrustRegion(optx.ClassicalTrustRegion):
+    """optimistix's trust region with its step size in the dtype of y: optimistix starts it as
+    `jnp.array(1.0)`, float64 under jax_enable_x64, which breaks float32 LM and Dogleg fits."""
+
+    def init(self, y, f_info_struct):
+        state = super().init(y, f_info_struct)
+        dtype = jax.tree_util.tree_leaves(y)[0].dtype
+        return type(state)(step_size=state.step_size.astype(dtype))
+
+
+def _in_dtype(solver):
+    return eqx.tree_at(lambda s: s.search, solver, _TrustRegion())
+
+
 SOLVERS = {
-    "lm": lambda rtol, atol: optx.LevenbergMarquardt(rtol=rtol, atol=atol),
-    "gn": lambda rtol, atol: optx.GaussNewton(rtol=rtol, atol=atol),
-    "dogleg": lambda rtol, atol: optx.Dogleg(rtol=rtol, atol=atol),
+    # LM's damped system JᵀJ + λI is positive definite: the normal equations by Cholesky are
+    # ~15x faster per step than optimistix's default QR of [J; √λ I] (docs/benchmarks.md).
+    # Gauss-Newton's and the Dogleg's undamped JᵀJ may be singular (gauges): an SVD of the
+    # normal equations (pseudo-inverse), still several times faster than jaxlib's tall QR,
+    # whose OpenBLAS threads oversubscribe a loaded CPU.
+    "lm": lambda rtol, atol: _in_dtype(optx.LevenbergMarquardt(
+        rtol=rtol, atol=atol, linear_solver=lx.Normal(lx.Cholesky()))),
+    "gn": lambda rtol, atol: optx.GaussNewton(rtol=rtol, atol=atol,
+                                              linear_solver=lx.Normal(lx.SVD())),
+    "dogleg": lambda rtol, atol: _in_dtype(optx.Dogleg(rtol=rtol, atol=atol,
+                                                       linear_solver=lx.Normal(lx.SVD()))),
     "bfgs": lambda rtol, atol: optx.BFGS(rtol=rtol, atol=atol),
 }
 SATURATED_WARN, SATURATED_ERROR = 0.5, 0.98
