@@ -90,7 +90,7 @@ def cmd_fit(args) -> int:
     targets = None if args.target is None else [args.target]
     prior = None
     if args.prior == "thesis":
-        from .fit import thesis_prior
+        from .presets import thesis_prior
 
         prior = thesis_prior(scene)
     with warnings.catch_warnings(record=True) as caught:

@@ -21,7 +21,7 @@ import lineax as lx
 import numpy as np
 import optimistix as optx
 
-from model.lighting import lighting_key
+from model.lighting import generic_key, lighting_key
 from model.render import prepare
 from model.scene import Scene, resolve_lighting
 
@@ -29,18 +29,35 @@ from .io import read_image
 from .params import Params, State, field_of, make_state, select
 from .residual import LOSSES, ViewData, full_rows, prepare_view, reduced_rows
 
-class _TrustRegion(optx.ClassicalTrustRegion):
-    """optimistix's trust region with its step size in the dtype of y: optimistix starts it as
+
+def _in_dtype_of(state, y):
+    """`state` with its float scalars in the dtype of y: optimistix starts some as
     `jnp.array(1.0)`, float64 under jax_enable_x64, which breaks float32 LM and Dogleg fits."""
+    dtype = jax.tree_util.tree_leaves(y)[0].dtype
+    return jax.tree_util.tree_map(
+        lambda a: a.astype(dtype) if isinstance(a, jax.Array) and a.ndim == 0
+        and jnp.issubdtype(a.dtype, jnp.floating) else a, state)
 
+
+class _TrustRegion(optx.ClassicalTrustRegion):
     def init(self, y, f_info_struct):
-        state = super().init(y, f_info_struct)
-        dtype = jax.tree_util.tree_leaves(y)[0].dtype
-        return type(state)(step_size=state.step_size.astype(dtype))
+        return _in_dtype_of(super().init(y, f_info_struct), y)
 
 
-def _in_dtype(solver):
+class _DoglegDescent(optx.DoglegDescent):
+    def init(self, y, f_info_struct):
+        return _in_dtype_of(super().init(y, f_info_struct), y)
+
+
+def _lm(rtol, atol):
+    solver = optx.LevenbergMarquardt(rtol=rtol, atol=atol, linear_solver=lx.Normal(lx.Cholesky()))
     return eqx.tree_at(lambda s: s.search, solver, _TrustRegion())
+
+
+def _dogleg(rtol, atol):
+    solver = optx.Dogleg(rtol=rtol, atol=atol)
+    return eqx.tree_at(lambda s: (s.search, s.descent), solver,
+                       (_TrustRegion(), _DoglegDescent(linear_solver=lx.Normal(lx.SVD()))))
 
 
 SOLVERS = {
@@ -49,12 +66,10 @@ SOLVERS = {
     # Gauss-Newton's and the Dogleg's undamped JᵀJ may be singular (gauges): an SVD of the
     # normal equations (pseudo-inverse), still several times faster than jaxlib's tall QR,
     # whose OpenBLAS threads oversubscribe a loaded CPU.
-    "lm": lambda rtol, atol: _in_dtype(optx.LevenbergMarquardt(
-        rtol=rtol, atol=atol, linear_solver=lx.Normal(lx.Cholesky()))),
+    "lm": _lm,
     "gn": lambda rtol, atol: optx.GaussNewton(rtol=rtol, atol=atol,
                                               linear_solver=lx.Normal(lx.SVD())),
-    "dogleg": lambda rtol, atol: _in_dtype(optx.Dogleg(rtol=rtol, atol=atol,
-                                                       linear_solver=lx.Normal(lx.SVD()))),
+    "dogleg": _dogleg,
     "bfgs": lambda rtol, atol: optx.BFGS(rtol=rtol, atol=atol),
 }
 SATURATED_WARN, SATURATED_ERROR = 0.5, 0.98
@@ -214,13 +229,17 @@ def _load_mask(scene: Scene, i: int, masks) -> np.ndarray | None:
 
 def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, masks=None,
           loss: str = "rgb", reduce: bool | None = None, dtype=jnp.float64,
-          prior: State | None = None, prior_weight: float = 1e-2) -> Problem:
+          prior: State | None = None, prior_weight: float = 1e-2,
+          generic: bool = False) -> Problem:
     """Prepare a fit of the paths matching `free` (and `tie`) of `scene` to its targets.
 
     targets/masks: per view, arrays or image paths (default: the views' target/mask files).
     reduce: the per-triangle reduction (default: on for loss "rgb", impossible otherwise).
     prior: a State whose values the fit is pulled toward with weight `prior_weight` (per
-    component, in the units of the residual), to fix a gauge the images cannot fix."""
+    component, in the units of the residual), to fix a gauge the images cannot fix.
+    generic: shade with `generic_key` (every enabled light runs its spot, attenuation and
+    highlight code) instead of the scene's specialized `lighting_key`: the same images, to
+    measure what specialization saves."""
     if loss not in LOSSES:
         raise FitError(f"loss {loss!r}; valid: {', '.join(LOSSES)}")
     reduce = (loss == "rgb") if reduce is None else reduce
@@ -229,13 +248,14 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
                        f"not {loss!r}")
     state = make_state(scene)
     params = select(state, list(free), list(tie))
-    generic = _generic(params, state)
+    keep = _generic(params, state)
     target_images = _load_targets(scene, targets)
     views, counted = [], []
     for i, view in enumerate(scene.views):
         geometry = prepare(scene, i)
         cam = view.camera
-        key = lighting_key(resolve_lighting(state.lighting, state.rig, cam.eye, cam.center), generic)
+        lighting = resolve_lighting(state.lighting, state.rig, cam.eye, cam.center)
+        key = generic_key(lighting) if generic else lighting_key(lighting, keep)
         mask = _load_mask(scene, i, masks)
         data = prepare_view(geometry, cam.eye, cam.center, key, target_images[i], mask,
                             view.weight)
@@ -362,22 +382,3 @@ def _result_name(result) -> str:
         if hasattr(optx.RESULTS, name) and result == getattr(optx.RESULTS, name):
             return name
     return "failed"
-
-
-def thesis_prior(scene: Scene) -> State:
-    """The scene's state with the thesis' constants where it has them: materials named like a
-    preset (masonry, concrete, aluminum, wood, steel), the rig, the light model's ambient."""
-    from .presets import light_model_preset, material_preset, preset_names, rig_preset
-
-    state = make_state(scene)
-    mats = {n: (material_preset(n) if n in preset_names("materials") else m)
-            for n, m in state.lighting.materials.items()}
-    lm = eqx.tree_at(lambda m: m.ambient, state.lighting.light_model,
-                     light_model_preset("thesis").ambient)
-    lighting = type(state.lighting)(state.lighting.lights, mats, lm)
-    rig = state.rig
-    if rig is not None:
-        r = rig_preset("thesis")
-        rig = eqx.tree_at(lambda x: (x.ambient, x.diffuse, x.specular, x.factors),
-                          rig, (r.ambient, r.diffuse, r.specular, r.factors))
-    return State(lighting, rig, state.first_light)

@@ -317,3 +317,24 @@ def load_table(path, fmt: str | None = None) -> dict:
     except (KeyError, ValueError) as e:
         raise TableError(f"{path}: malformed table: {e}") from None
     return doc
+
+
+def thesis_prior(scene) -> "State":
+    """The scene's state with the thesis' constants where it has them: materials named like a
+    preset (masonry, concrete, aluminum, wood, steel), the rig, the light model's ambient."""
+    import equinox as eqx
+
+    from .params import State, make_state
+
+    state = make_state(scene)
+    mats = {n: (material_preset(n) if n in preset_names("materials") else m)
+            for n, m in state.lighting.materials.items()}
+    lm = eqx.tree_at(lambda m: m.ambient, state.lighting.light_model,
+                     light_model_preset("thesis").ambient)
+    lighting = type(state.lighting)(state.lighting.lights, mats, lm)
+    rig = state.rig
+    if rig is not None:
+        r = rig_preset("thesis")
+        rig = eqx.tree_at(lambda x: (x.ambient, x.diffuse, x.specular, x.factors),
+                          rig, (r.ambient, r.diffuse, r.specular, r.factors))
+    return State(lighting, rig, state.first_light)

@@ -115,10 +115,15 @@ def view_lighting(view: ViewData, state) -> Lighting:
 
 
 def predict(view: ViewData, state, dtype) -> jnp.ndarray:
-    """(Q, 3) predicted colors of the counted fragments."""
+    """(Q, 3) predicted colors of the counted fragments. Only those are interpolated: a
+    subsample (calib.init's shininess scan) costs its size, not the image's."""
     front, back = vertex_colors(view.geometry, view_lighting(view, state), view.key, dtype)
-    return interpolate(front, back, view.geometry.frags,
-                       flat_vertex=view.geometry.flat_vertex)[jnp.asarray(view.sel)]
+    frags, sel, flat = view.geometry.frags, jnp.asarray(view.sel), view.geometry.flat_vertex
+    counted = eqx.tree_at(lambda f: (f.pixel, f.tri, f.vertex, f.bary, f.ndc), frags,
+                          tuple(jnp.asarray(a)[sel] for a in
+                                (frags.pixel, frags.tri, frags.vertex, frags.bary, frags.ndc)))
+    return interpolate(front, back, counted,
+                       flat_vertex=None if flat is None else jnp.asarray(flat)[sel])
 
 
 def reduced_rows(view: ViewData, state, dtype) -> jnp.ndarray:

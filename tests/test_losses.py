@@ -9,7 +9,8 @@ import numpy as np
 import tomli_w
 
 from calib.diagnose import diagnose
-from calib.fit import setup, solve, thesis_prior
+from calib.fit import setup, solve
+from calib.presets import thesis_prior
 from calib.params import Params, make_state
 from model import loads_scene, render, to_uint8
 from test_fit import SPOT, defaults
