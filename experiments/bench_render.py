@@ -88,44 +88,6 @@ def varied(lighting, n: int):
     return out
 
 
-# ------------------------------------------------------------------ proposed fixes (not in model/)
-def fusion_boundary(x):
-    """`x`, materialized: XLA does not fuse across a conditional whose predicate it cannot fold
-    (`lax.optimization_barrier` is dropped by XLA:CPU). Without it XLA fuses the last stage of
-    the lighting equation (Σ over lights, material products, clamp) into the (P, 3, 3) gather
-    of `interpolate`, recomputing it for every fragment corner instead of once per vertex."""
-    if x.shape[0] == 0:
-        return x
-    return jax.lax.cond(jnp.isfinite(x[0, 0]), lambda: x, lambda: jnp.full_like(x, jnp.nan))
-
-
-def corner_table(geometry) -> tuple[jax.Array, jax.Array]:
-    """Per view, once: (P, 3) int32 row of each fragment corner in the stacked vertex colors
-    (front; back) (2U, 3) (vertex id, + U where the triangle faces away; just the vertex id when
-    one-sided) and the (P, 3) barycentrics as float32."""
-    fr = geometry.frags
-    U = len(geometry.eye_positions)
-    corner = np.where(fr.front[fr.tri][:, None], fr.vertex, fr.vertex + U)
-    return jnp.asarray(corner.astype(np.int32)), jnp.asarray(fr.bary, jnp.float32)
-
-
-def interpolate_one_gather(front, back, corner, bary32):
-    """A candidate for model.raster.interpolate (smooth shading): one (P, 3, 3) gather from the
-    stacked (front; back) colors and one reduction, instead of two gathers, two batched dots and
-    a select (two-sided) or a float64 -> float32 cast of the barycentrics every call."""
-    table = front if back is None else jnp.concatenate([front, back])
-    return jnp.einsum("pk,pkc->pc", bary32, table[corner])
-
-
-def image_proposed(geometry, lighting, key, corner, bary32):
-    """model.render.image with both fixes: vertex colors materialized, one-gather interpolate."""
-    front, back = vertex_colors(geometry, lighting, key)
-    front = fusion_boundary(front)
-    back = None if back is None else fusion_boundary(back)
-    colors = interpolate_one_gather(front, back, corner, bary32)
-    return composite(colors, geometry.frags, geometry.background)
-
-
 # -------------------------------------------------------------------------------- machine
 def _cpu_model() -> str:
     try:
@@ -236,23 +198,10 @@ def bench_size(shape: str, size: int, repeat: int, prepare_repeat: int, log) -> 
                         (front, back, geo)),
         "composite": (lambda c, g: composite(c, g.frags, g.background), (colors, geo)),
     }
-    smooth = geometry.flat_vertex is None
-    if smooth:
-        corner, bary32 = corner_table(geometry)
-        fns["interpolate_one_gather"] = (interpolate_one_gather, (front, back, corner, bary32))
-        fns["image_proposed"] = (lambda g, l, c, w: image_proposed(g, l, key, c, w),
-                                 (geo, base, corner, bary32))
-        fns["image_proposed_generic"] = (lambda g, l, c, w: image_proposed(g, l, gkey, c, w),
-                                         (geo, base, corner, bary32))
     compiled, lower_s, compile_s = {}, {}, {}
     for name, (fn, args) in fns.items():
         compiled[name], lower_s[name], compile_s[name] = _compile(fn, *args)
     log("  compile " + ", ".join(f"{k} {lower_s[k] + compile_s[k]:.2f}" for k in fns) + " s")
-    if smooth:
-        ref = np.asarray(compiled["image"](geo, base))
-        alt = np.asarray(compiled["image_proposed"](geo, base, corner, bary32))
-        assert np.allclose(ref, alt, atol=1e-6), "the proposed re-shade disagrees"
-
     renderer = GLRenderer(size, size)
     t0 = time.perf_counter()
     gl_image = renderer.render(scene, 0, base)
@@ -269,13 +218,6 @@ def bench_size(shape: str, size: int, repeat: int, prepare_repeat: int, log) -> 
         "interpolate": lambda i: compiled["interpolate"](front, back, geo),
         "composite": lambda i: compiled["composite"](colors, geo),
     }
-    if smooth:
-        calls["interpolate_one_gather"] = lambda i: compiled["interpolate_one_gather"](
-            front, back, corner, bary32)
-        calls["image_proposed"] = lambda i: compiled["image_proposed"](
-            geo, lightings[i], corner, bary32)
-        calls["image_proposed_generic"] = lambda i: compiled["image_proposed_generic"](
-            geo, lightings[i], corner, bary32)
     for name, call in calls.items():  # warm up
         for i in range(min(2, repeat)):
             jax.block_until_ready(call(i))
@@ -286,8 +228,6 @@ def bench_size(shape: str, size: int, repeat: int, prepare_repeat: int, log) -> 
         for name in names[shift:] + names[:shift]:
             times[name].append(_wall(calls[name], i))
     ratios = [m / r for m, r in zip(times["mesa"], times["image"])]
-    ratios_proposed = ([m / r for m, r in zip(times["mesa"], times["image_proposed"])]
-                       if smooth else None)
 
     # The two renderers draw the same picture: compare one frame.
     last = repeat - 1
@@ -313,8 +253,6 @@ def bench_size(shape: str, size: int, repeat: int, prepare_repeat: int, log) -> 
         "ratio_mesa_over_reshade_median_of_rounds": statistics.median(ratios),
         "ratio_mesa_over_reshade_of_medians": run_ms["mesa"] / run_ms["image"],
         "ratio_generic_over_specialized": run_ms["image_generic"] / run_ms["image"],
-        "ratio_mesa_over_proposed_median_of_rounds":
-            None if ratios_proposed is None else statistics.median(ratios_proposed),
         "pixels_within_1_of_mesa": agree,
         "max_rss_gib_so_far": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
         "gl": gl,
@@ -326,38 +264,25 @@ def bench_size(shape: str, size: int, repeat: int, prepare_repeat: int, log) -> 
 
 # ------------------------------------------------------------------------------- report
 def tables(results: list[dict]) -> str:
-    """Three Markdown tables: the headline, where the time goes, the proposed fixes."""
-    def f(x, spec):
-        return "-" if x is None else format(x, spec)
+    """Two Markdown tables: the headline and where the time goes."""
+    def table(header, row):
+        return [header, "|" + "---:|" * header.count(" | ") + "---:|"] + [
+            f"| {r['size']}² | " + row(r, r["run_ms_median"]) + " |" for r in results]
 
-    rows = [("| size | triangles | visible fragments | prepare s | compile s | re-shade ms "
-             "| generic-key re-shade ms | Mesa frame ms | Mesa / re-shade |"),
-            "|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for r in results:
-        ms = r["run_ms_median"]
-        rows.append(f"| {r['size']}² | {r['triangles']} | {r['visible_fragments']} "
-                    f"| {r['prepare_s']:.2f} | {r['compile_total_s']['image']:.2f} "
-                    f"| {ms['image']:.1f} | {ms['image_generic']:.1f} | {ms['mesa']:.1f} "
-                    f"| {r['ratio_mesa_over_reshade_median_of_rounds']:.2f} |")
-    rows += ["", ("| size | visible vertices | vertex_colors ms | interpolate ms | composite ms "
-                  "| shade ms | generic compile s | Mesa first call s "
-                  "| pixels within 1/255 of Mesa |"),
-             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for r in results:
-        ms = r["run_ms_median"]
-        rows.append(f"| {r['size']}² | {r['visible_vertices']} | {ms['vertex_colors']:.2f} "
-                    f"| {ms['interpolate']:.1f} | {ms['composite']:.1f} | {ms['shade']:.1f} "
-                    f"| {r['compile_total_s']['image_generic']:.2f} "
-                    f"| {r['mesa_first_call_s']:.2f} | {100 * r['pixels_within_1_of_mesa']:.3f}% |")
-    rows += ["", ("| size | interpolate, one gather ms | proposed re-shade ms "
-                  "| proposed, generic key ms | Mesa frame ms | Mesa / proposed re-shade |"),
-             "|---:|---:|---:|---:|---:|---:|"]
-    for r in results:
-        ms = r["run_ms_median"]
-        rows.append(f"| {r['size']}² | {f(ms.get('interpolate_one_gather'), '.1f')} "
-                    f"| {f(ms.get('image_proposed'), '.1f')} "
-                    f"| {f(ms.get('image_proposed_generic'), '.1f')} | {ms['mesa']:.1f} "
-                    f"| {f(r['ratio_mesa_over_proposed_median_of_rounds'], '.2f')} |")
+    rows = table("| size | triangles | visible fragments | prepare s | compile s | re-shade ms "
+                 "| generic-key re-shade ms | Mesa frame ms | Mesa / re-shade |",
+                 lambda r, ms: f"{r['triangles']} | {r['visible_fragments']} "
+                               f"| {r['prepare_s']:.2f} | {r['compile_total_s']['image']:.2f} "
+                               f"| {ms['image']:.1f} | {ms['image_generic']:.1f} "
+                               f"| {ms['mesa']:.1f} "
+                               f"| {r['ratio_mesa_over_reshade_median_of_rounds']:.2f}")
+    rows += [""] + table(
+        "| size | visible vertices | vertex_colors ms | interpolate ms | composite ms | shade ms "
+        "| generic compile s | Mesa first call s | pixels within 1/255 of Mesa |",
+        lambda r, ms: f"{r['visible_vertices']} | {ms['vertex_colors']:.2f} "
+                      f"| {ms['interpolate']:.1f} | {ms['composite']:.1f} | {ms['shade']:.1f} "
+                      f"| {r['compile_total_s']['image_generic']:.2f} "
+                      f"| {r['mesa_first_call_s']:.2f} | {100 * r['pixels_within_1_of_mesa']:.3f}%")
     return "\n".join(rows)
 
 
