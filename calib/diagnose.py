@@ -95,7 +95,8 @@ def _image_errors(problem, result, i: int) -> dict:
     diff = (pred8 - target)[counted] * 255
     de = np.asarray(delta_e_2000_srgb(jnp.asarray(pred8[counted]), jnp.asarray(target[counted])))
     _, ssim_map = structural_similarity(pred8, target, channel_axis=2, data_range=1.0, full=True)
-    sat = lambda img: float(np.mean((img[counted] >= 254.5 / 255) | (img[counted] <= 0.5 / 255)))
+    on = counted & np.asarray(view.geometry.frags.coverage())  # the scene, not the background
+    sat = lambda img: float(np.mean((img[on] >= 254.5 / 255) | (img[on] <= 0.5 / 255)))
     return {"rmse_255": float(np.sqrt(np.mean(diff ** 2))), "delta_e_mean": float(de.mean()),
             "delta_e_p95": float(np.percentile(de, 95)),
             "ssim": float(ssim_map.mean(axis=-1)[counted].mean()),
@@ -134,8 +135,10 @@ def diagnose(result, rtol: float = 1e-6, images: bool = True) -> Diagnosis:
     se = np.full(p, np.nan)
     keep = np.flatnonzero(identified)
     if len(keep):
+        norms = np.linalg.norm(J[:, keep], axis=0)
+        Jk = J[:, keep] / norms                       # scaled: weak directions stay in
+        bread = np.linalg.pinv(Jk.T @ Jk, rcond=1e-12) / np.outer(norms, norms)
         Jk = J[:, keep]
-        bread = np.linalg.pinv(Jk.T @ Jk, rcond=1e-12)
         r = np.asarray(problem.residual(result.values))
         clusters = row_clusters(problem)
         scores = np.zeros((clusters.max() + 1, len(keep)))

@@ -14,11 +14,14 @@ with `best` the lowest cost of all runs. The cases:
              and diffuse free (12 values): identifiable, nearly linear.
 - highlight  one sphere with a visible highlight, its ambient, diffuse, specular and shininess
              free (10 values): identifiable, nonlinear in the shininess.
-- spot-full  the spot scene with every material value free (20 values); the cool sphere's
-             highlight is faint, so this case shows what a weakly identified shininess does
-             to the basin of attraction (reported, not required to reach 95%).
+- spot-full  the spot scene with every material value free (20 values), the cool sphere's
+             highlight faint: a weakly identified shininess in a larger problem.
+- gauge      the spot scene with the materials' and the lights' diffuse free (12 values): NOT
+             identifiable (light diffuse × material diffuse), the control case: most runs
+             reach the best cost, but at values spread along the gauge, so the criterion
+             must fail here.
 
-    python experiments/robustness.py [--starts 100] [--cases spot highlight spot-full]
+    python experiments/robustness.py [--starts 100] [--cases spot highlight spot-full gauge]
         [--out docs/robustness.json] [--figure docs/figures/robustness.png]
 """
 
@@ -34,14 +37,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import numpy as np  # noqa: E402
-import tomli_w  # noqa: E402
+import numpy as np
+import tomli_w
 
-import model  # noqa: E402,F401  (float64)
-from calib.fit import setup, solve  # noqa: E402
-from calib.params import Params, make_state  # noqa: E402
-from model import Material, loads_scene, render, to_uint8  # noqa: E402
-from model.state import Lighting  # noqa: E402
+import model  # noqa: F401  (float64)
+from calib import fit as fit_module
+from calib.fit import setup, solve
+from calib.params import Params, make_state
+from model import Material, loads_scene, render, to_uint8
+from model.state import Lighting
 
 COST_RTOL = 1e-6
 VALUE_TOL = 1e-3
@@ -86,6 +90,7 @@ CASES = {
     "spot": (SPOT, ["materials.*.ambient", "materials.*.diffuse"]),
     "highlight": (HIGHLIGHT, ALL),
     "spot-full": (SPOT, ALL),
+    "gauge": (SPOT, ["materials.*.diffuse", "lights[*].diffuse"]),
 }
 
 
@@ -108,7 +113,7 @@ def make_problem(doc: dict, free: list[str], quantize: bool = True):
     truth = loads_scene(tomli_w.dumps(doc))
     img = render(truth, dtype=np.float64)
     target = to_uint8(img) / 255.0 if quantize else np.asarray(img, np.float64)
-    fields = sorted({p.rsplit(".", 1)[1] for p in free})
+    fields = sorted({p.rsplit(".", 1)[1] for p in free if p.startswith("materials.")})
     problem = setup(at_defaults(truth, fields), free, targets=[target])
     true = Params(make_state(truth), problem.params.groups).start_values()
     return problem, true
@@ -123,8 +128,10 @@ def random_starts(problem, n: int, seed: int = 0) -> np.ndarray:
 
 
 def run_starts(problem, starts: np.ndarray) -> dict:
-    """Fit from every row of `starts`; values (n, p), costs, status, steps, seconds."""
+    """Fit from every row of `starts`; values (n, p), costs, status, steps, seconds, and
+    how many solves compiled (one at most: every start reuses the compiled solve)."""
     out = {"values": [], "cost": [], "status": [], "steps": [], "seconds": [], "compile_s": 0.0}
+    cached = len(fit_module._COMPILED)      # compiled solves so far
     for s in starts:
         t0 = time.perf_counter()
         r = solve(problem, start=s)
@@ -134,6 +141,7 @@ def run_starts(problem, starts: np.ndarray) -> dict:
         out["cost"].append(r.cost)
         out["status"].append(r.status)
         out["steps"].append(r.steps)
+    out["compiles"] = len(fit_module._COMPILED) - cached
     out["values"] = np.array(out["values"])
     out["cost"] = np.array(out["cost"])
     return out
@@ -164,43 +172,55 @@ def study(name: str, n: int, seed: int = 0, size=None) -> dict:
     return {
         "case": name, "free": free, "values": len(labels), "starts": n, "seed": seed,
         "size": [problem.scene.width, problem.scene.height],
-        "same_optimum": float(ok.mean()), "converged": float(np.mean(
+        "same_optimum": float(ok.mean()),
+        "same_cost": float(np.mean(runs["cost"] <= runs["cost"].min() * (1 + COST_RTOL) + 1e-15)),
+        "converged": float(np.mean(
             [s == "successful" for s in runs["status"]])),
         "best_cost": float(runs["cost"].min()),
         "best_minus_truth_max": float(np.abs(vb - true).max()),
         "spread_at_optimum": float(np.abs(runs["values"][ok] - vb).max()) if ok.any() else None,
         "steps_median": float(np.median(runs["steps"])),
-        "setup_s": setup_s, "compile_s": runs["compile_s"],
+        "setup_s": setup_s, "compile_s": runs["compile_s"], "compiles": int(runs["compiles"]),
         "solve_s_median": float(np.median(runs["seconds"])),
         "total_s": float(time.perf_counter() - t0),
         "labels": labels, "truth": true.tolist(), "best": vb.tolist(),
-        "misses": [{"start": starts[i].tolist(), "cost": float(runs["cost"][i]),
-                    "values": runs["values"][i].tolist(), "status": runs["status"][i]}
-                   for i in miss],
+        "misses": len(miss), "first_misses": [  # for a look at what went wrong
+            {"start": starts[i].tolist(), "cost": float(runs["cost"][i]),
+             "values": runs["values"][i].tolist(), "status": runs["status"][i]}
+            for i in miss[:5]],
         "_costs": runs["cost"], "_starts": starts, "_values": runs["values"], "_ok": ok,
     }
 
 
 def figure(results: list[dict], path: Path) -> None:
+    """Per case and run: relative cost above the best against the largest value deviation
+    from the best run (scaled as in `same_optimum`); the box is the criterion."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(results), figsize=(3.6 * len(results), 3.0), squeeze=False)
+    fig, axes = plt.subplots(1, len(results), figsize=(2.9 * len(results), 2.9), squeeze=False)
     for ax, r in zip(axes[0], results):
+        vb = np.array(r["best"])
         rel = np.maximum((r["_costs"] - r["best_cost"]) / r["best_cost"], 1e-16)
-        ax.hist(np.log10(rel), bins=np.linspace(-16, 2, 37), color="tab:blue")
-        ax.axvline(np.log10(COST_RTOL), color="k", ls="--", lw=1)
-        ax.set_title(f"{r['case']}: {r['same_optimum']:.0%} of {r['starts']} starts", fontsize=9)
-        ax.set_xlabel("log10((cost − best) / best)", fontsize=8)
-        ax.tick_params(labelsize=7)
-    axes[0][0].set_ylabel("starts", fontsize=8)
-    fig.suptitle("python experiments/robustness.py --starts 100", fontsize=8, y=0.02,
+        dev = np.max(np.abs(r["_values"] - vb) / np.maximum(1.0, np.abs(vb)), axis=1)
+        ax.loglog(rel, np.maximum(dev, 1e-12), "o", ms=3, alpha=0.5,
+                  color="tab:blue")
+        ax.add_patch(plt.Rectangle((1e-16, 1e-12), COST_RTOL, VALUE_TOL, fill=False, ls="--",
+                                   lw=0.8))
+        ax.set_xlim(3e-17, 1e2)
+        ax.set_ylim(3e-13, 1e1)
+        ax.set_title(f"{r['case']} ({r['values']} values):\n{r['same_optimum']:.0%} of "
+                     f"{r['starts']} at the optimum", fontsize=8)
+        ax.set_xlabel("(cost − best) / best", fontsize=7)
+        ax.tick_params(labelsize=6)
+    axes[0][0].set_ylabel("max |v − v_best| / max(1, |v_best|)", fontsize=7)
+    fig.suptitle("python experiments/robustness.py --starts 100", fontsize=7, y=0.01,
                  va="bottom")
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=80)
     plt.close(fig)
 
 
@@ -217,8 +237,10 @@ def main(argv=None) -> int:
         r = study(name, args.starts, args.seed)
         results.append(r)
         print(f"{name:10s} {r['values']:3d} values  same optimum {r['same_optimum']:6.1%}  "
+              f"same cost {r['same_cost']:6.1%}  "
               f"converged {r['converged']:6.1%}  best−truth {r['best_minus_truth_max']:.4f}  "
-              f"spread {r['spread_at_optimum']:.1e}  median {r['solve_s_median']:.2f} s/solve  "
+              f"spread {r['spread_at_optimum'] or float('nan'):.1e}  "
+              f"median {r['solve_s_median']:.2f} s/solve  "
               f"total {r['total_s']:.0f} s", flush=True)
     figure(results, args.figure)
     args.out.parent.mkdir(parents=True, exist_ok=True)

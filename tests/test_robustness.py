@@ -1,10 +1,11 @@
 """Fit robustness: from random starts inside the bounds, identifiable fits reach one optimum.
 
 The experiment (experiments/robustness.py, docs/experiments.md) runs 100 starts per case at
-full size; here the same cases run at a smaller viewport with N_STARTS starts each, against
-the same floor: at least 95% of the starts reach the best run's optimum (cost within 1e-6
-relative, every value within 1e-3·max(1, |v|)), and that optimum is the truth up to what
-8-bit rounding of the target moves it.
+full size; here the two identifiable cases run at a smaller viewport with the same 100 starts
+each (about 30 s in all on a 2-core box) and the same floor: at least 95% of the starts reach
+the best run's optimum (cost within 1e-6 relative, every value within 1e-3·max(1, |v|)), one
+compiled solve serves them all, and that optimum is the truth up to what 8-bit rounding of
+the target moves it.
 """
 
 import sys
@@ -16,9 +17,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "experiments"))
 
-import robustness  # noqa: E402
+import robustness
 
-N_STARTS = 40
+N_STARTS = 100
 FLOOR = 0.95
 
 
@@ -26,9 +27,9 @@ FLOOR = 0.95
                                                    ("highlight", (48, 48), 0.05)])
 def test_random_starts_reach_one_optimum(case, size, truth_tol):
     r = robustness.study(case, N_STARTS, seed=1, size=size)
-    assert r["same_optimum"] >= FLOOR, (r["same_optimum"], r["misses"])
+    assert r["same_optimum"] >= FLOOR, (r["same_optimum"], r["first_misses"])
     assert r["converged"] >= FLOOR
-    assert r["compile_s"] < 0.5 * r["total_s"] or r["starts"] < 5  # one compile, reused
+    assert r["compiles"] <= 1  # every start reuses the one compiled solve
     # the common optimum is the truth, up to 8-bit rounding of the target (relative for the
     # shininess, absolute for colors)
     best, truth = np.array(r["best"]), np.array(r["truth"])
