@@ -1,0 +1,453 @@
+"""Benchmark: fitting run time against parameter error, and against finite differences on Mesa.
+
+Scenes (from tests/test_fit.py, viewport set to size x size): `thesis` = FRAME, the thesis' rig
+(view scale 2.5) and light model with its five materials (masonry, concrete, aluminum, wood,
+steel) on the built-in `frame`; `spot` = SPOT, two spheres under an attenuated spot and an
+attenuated point light, local viewer. Targets are real OpenGL (Mesa through OSMesa, 8-bit).
+Every fit starts from OpenGL's default materials with every material's ambient, diffuse,
+specular and shininess free (50 values for thesis, 20 for spot), then runs as `calib fit` does:
+`initial_values` (the shininess scan, once per scene and size, shared by every row) and
+`solve`.
+
+Largest parameter error, over the identifiable parameters: every material's ambient and diffuse
+RGB, and the specular RGB and shininess of materials whose highlight is visible (the truth's
+specular term changes >= 50 pixels by > 2/255, tests/test_fit.py); a material without a visible
+highlight has a specular color and shininess the images cannot fix. Colors count |fit - true|
+(0-1 scale), shininess |fit - true| / true: both fractions, the tests' tolerances are 0.01 and
+0.05. Image RMSE (1/255) and mean ΔE00 are calib.diagnose's image errors (8-bit fit vs target).
+
+Phases: (1) the grid, every solver x dtype x residual at the smallest size; (2) the size sweep,
+LM and BFGS reduced at every size, LM full up to --full-max; (3) per-iteration time, reduced LM
+at the smallest vs the largest size, interleaved, median of --repeat; (4) specialization, the
+thesis fit with `lighting_key` vs `generic_key` (setup(generic=True)), interleaved; (5) the
+finite-difference baseline: scipy.optimize.least_squares (method 'trf', '2-point') over
+GLRenderer frames (context and geometry loaded; one residual = one Mesa frame, 8-bit readback,
+minus the target), same targets, free values, bounds and start (GL defaults), with scipy's
+default diff_step and with --diff-step, each stopped after --fd-budget seconds (the best point
+evaluated so far is its result); (6) `calib fit` end to end in a subprocess at --cli-size
+(cold, then warm persistent compilation cache in a temporary CALIB_CACHE).
+
+    python experiments/bench_fit.py [--quick] [--out docs/bench_fit.json] [--plot docs/bench_fit.png]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path[:0] = [str(ROOT), str(ROOT / "experiments")]
+
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+import tomli_w  # noqa: E402
+from scipy.optimize import least_squares  # noqa: E402
+
+import model  # noqa: E402,F401  (float64 support)
+from bench_render import gl_strings, machine_facts  # noqa: E402
+from calib.diagnose import _image_errors  # noqa: E402
+from calib.fit import setup, solve  # noqa: E402
+from calib.init import initial_values  # noqa: E402
+from calib.params import field_of, make_state, select  # noqa: E402
+from model import loads_scene  # noqa: E402
+from model.lighting import lighting_key  # noqa: E402
+from model.opengl import GLRenderer  # noqa: E402
+from model.render import image, prepare  # noqa: E402
+from model.state import Lighting, Material  # noqa: E402
+from tests.test_fit import ALL, FRAME, SPOT, defaults  # noqa: E402
+
+SCENES = {"thesis": FRAME, "spot": SPOT}
+DTYPES = {"float64": jnp.float64, "float32": jnp.float32}
+
+
+# ------------------------------------------------------------------------------ a case
+def doc_at(name: str, size: int) -> dict:
+    return {**SCENES[name], "viewport": {"width": size, "height": size}}
+
+
+def visible_highlights(truth) -> dict:
+    """Per material: does its specular term change >= 50 pixels by > 2/255 (the truth)?"""
+    geometry, lighting = prepare(truth), truth.lighting_for(0)
+    base = np.asarray(image(geometry, lighting, lighting_key(lighting)))
+    out = {}
+    for name, m in lighting.materials.items():
+        dark = dict(lighting.materials, **{name: dataclasses.replace(
+            m, specular=jnp.zeros(4, jnp.float32).at[3].set(1.0))})
+        lit = Lighting(lighting.lights, dark, lighting.light_model)
+        diff = np.abs(base - np.asarray(image(geometry, lit, lighting_key(lit)))).max(-1)
+        out[name] = int((diff > 2 / 255).sum()) >= 50
+    return out
+
+
+@dataclasses.dataclass
+class Case:
+    """One scene at one size: truth, Mesa target, what counts in the error, shared start."""
+
+    name: str
+    size: int
+    truth: object
+    start_scene: object
+    target8: np.ndarray
+    gl: GLRenderer
+    visible: dict
+    problems: dict = dataclasses.field(default_factory=dict)
+    start: np.ndarray | None = None
+    init_s: float = 0.0
+
+    def problem(self, dtype="float64", reduce=True, generic=False):
+        k = (dtype, reduce, generic)
+        if k not in self.problems:
+            t = time.perf_counter()
+            p = setup(self.start_scene, ALL, targets=[self.target8 / 255.0],
+                      dtype=DTYPES[dtype], reduce=reduce, generic=generic)
+            self.problems[k] = (p, time.perf_counter() - t)
+        return self.problems[k][0]
+
+    def errors(self, values) -> dict:
+        """Largest error over the identifiable values: colors |fit - true|, shininess
+        |fit - true| / 128 (a fraction of GL's range, as colors are of [0, 1]); also with the
+        shininess relative, |fit - true| / true, and over every value."""
+        params = select(make_state(self.truth), ALL)
+        colors, shin, shin_rel, every = [], [], [], []
+        for label, v, t in zip(params.labels(), values, params.start_values()):
+            material, is_shin = label.split(".")[1], label.endswith("shininess")
+            every.append(abs(v - t) / (128.0 if is_shin else 1.0))
+            if (".specular" in label or is_shin) and not self.visible[material]:
+                continue
+            if is_shin:
+                shin.append(abs(v - t) / 128.0)
+                shin_rel.append(abs(v - t) / t)
+            else:
+                colors.append(abs(v - t))
+        return {"max_error": float(max(colors + shin)), "max_color_error": float(max(colors)),
+                "max_shininess_error": float(max(shin, default=0.0)),
+                "max_error_shininess_relative": float(max(colors + shin_rel)),
+                "max_error_all_values": float(max(every))}
+
+
+def make_case(name: str, size: int) -> Case:
+    truth = loads_scene(tomli_w.dumps(doc_at(name, size)), ROOT)
+    gl = GLRenderer(size, size)
+    target8 = gl.render(truth)
+    case = Case(name, size, truth, defaults(truth), target8, gl, visible_highlights(truth))
+    t = time.perf_counter()
+    case.start = initial_values(case.problem())
+    case.init_s = time.perf_counter() - t
+    return case
+
+
+def fit_row(case: Case, solver: str, dtype: str, reduce: bool, generic=False, repeat=1) -> dict:
+    p = case.problem(dtype, reduce, generic)
+    r = solve(p, solver, start=case.start)
+    runs = [r.run_s] + [solve(p, solver, start=case.start).run_s for _ in range(repeat - 1)]
+    img = _image_errors(p, r, 0)
+    row = {"scene": case.name, "size": case.size, "solver": solver, "dtype": dtype,
+           "residual": "reduced" if reduce else "full", "key": "generic" if generic else "specialized",
+           "rows": int(p.residual(r.values).shape[0]), "setup_s": case.problems[(dtype, reduce, generic)][1],
+           "init_s": case.init_s, "compile_s": r.compile_s, "run_s": statistics.median(runs),
+           "run_s_all": runs, "steps": r.steps, "status": r.status,
+           "per_step_ms": 1e3 * statistics.median(runs) / max(r.steps, 1),
+           "rmse_255": img["rmse_255"], "delta_e_mean": img["delta_e_mean"], **case.errors(r.values)}
+    print(f"  {case.name:6s} {case.size:5d}² {solver:6s} {dtype} {row['residual']:7s} {row['key']:11s} "
+          f"compile {r.compile_s:5.1f} s run {row['run_s']:6.2f} s {r.steps:4d} steps "
+          f"err {row['max_error']:.4f} rmse {img['rmse_255']:.2f} ΔE {img['delta_e_mean']:.3f} {r.status}",
+          flush=True)
+    return row
+
+
+# ------------------------------------------------------------------ finite differences on Mesa
+class _OutOfTime(Exception):
+    pass
+
+
+def fd_baseline(case: Case, diff_step, budget_s: float) -> dict:
+    """least_squares('2-point', 'trf') over Mesa frames, stopped after budget_s (best point)."""
+    p = case.problem()
+    params, base = p.params, case.start_scene.lighting_for(0)
+    lights = tuple(dataclasses.replace(l, **{f.name: np.asarray(getattr(l, f.name))
+                                             for f in dataclasses.fields(l) if f.name not in
+                                             ("enabled", "frame")}) for l in base.lights)
+    groups, start = [], 0
+    for g in params.groups:
+        groups.append((g.paths[0].split(".")[1], field_of(g.paths[0]), slice(start, start + g.size)))
+        start += g.size
+    target = case.target8.astype(np.float64)
+    lo, hi = np.array(params.bounds()).T
+    state = {"n": 0, "best": (np.inf, None), "trace": [], "render_s": 0.0}
+    t0 = time.perf_counter()
+
+    def lighting_of(x):
+        mats = {n: {f: np.array(getattr(m, f), np.float32) for f in
+                    ("ambient", "diffuse", "specular", "emission", "shininess")}
+                for n, m in base.materials.items()}
+        for name, f, s in groups:
+            if f == "shininess":
+                mats[name][f] = np.float32(x[s][0])
+            else:
+                mats[name][f][:3] = x[s]
+        return Lighting(lights, {n: Material(**m) for n, m in mats.items()}, base.light_model)
+
+    def fun(x):
+        if time.perf_counter() - t0 > budget_s:
+            raise _OutOfTime
+        t = time.perf_counter()
+        r = (case.gl.render(case.start_scene, 0, lighting_of(x)).astype(np.float64) - target)
+        state["render_s"] += time.perf_counter() - t
+        r = r.reshape(-1) / 255.0
+        state["n"] += 1
+        cost = float(r @ r)
+        if cost < state["best"][0]:
+            state["best"] = (cost, x.copy())
+            state["trace"].append([time.perf_counter() - t0, state["n"], case.errors(x)["max_error"]])
+        return r
+
+    x0 = np.clip(params.start_values(), lo, hi)
+    status = "stopped at the budget"
+    try:
+        kw = {} if diff_step is None else {"diff_step": diff_step}
+        res = least_squares(fun, x0, bounds=(lo, hi), method="trf", jac="2-point", **kw)
+        status = f"converged: {res.message}"
+    except _OutOfTime:
+        pass
+    wall = time.perf_counter() - t0
+    x = state["best"][1]
+    out = {"scene": case.name, "size": case.size, "diff_step": diff_step, "budget_s": budget_s,
+           "wall_s": wall, "renders": state["n"], "render_s": state["render_s"],
+           "ms_per_render": 1e3 * state["render_s"] / state["n"],
+           "status": status, "trace": state["trace"], **case.errors(x)}
+    print(f"  FD {case.name} {case.size}² diff_step {diff_step}: {wall:.1f} s, {state['n']} renders, "
+          f"err {out['max_error']:.4f} ({status})", flush=True)
+    return out
+
+
+# ------------------------------------------------------------------------ calib fit, CLI
+CLI_RUNS = (("cold", {}), ("warm", {}), ("warm, OPENBLAS_NUM_THREADS=1", {"OPENBLAS_NUM_THREADS": "1"}))
+
+
+def cli_runs(size: int) -> dict:
+    """`calib fit` of the thesis scene at size² in a subprocess: with a cold persistent
+    compilation cache, warm, and warm with one OpenBLAS thread."""
+    truth_doc = doc_at("thesis", size)
+    truth = loads_scene(tomli_w.dumps(truth_doc), ROOT)
+    errors = Case("thesis", size, truth, None, None, None, visible_highlights(truth)).errors
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        from calib.io import write_png
+
+        write_png(tmp / "target.png", GLRenderer(size, size).render(truth))
+        doc = {**truth_doc, "materials": {m: {} for m in truth_doc["materials"]}}
+        (tmp / "fit.toml").write_text(tomli_w.dumps(doc))
+        env = dict(os.environ, CALIB_CACHE=str(tmp / "cache"))
+        cmd = [sys.executable, "-m", "calib.cli", "fit", str(tmp / "fit.toml"), "--target",
+               str(tmp / "target.png"), "-o", str(tmp / "fitted.toml"), "--report",
+               str(tmp / "report.json"), "--quiet"]
+        out = []
+        for run, extra in CLI_RUNS:
+            t = time.perf_counter()
+            proc = subprocess.run(cmd, env={**env, **extra}, capture_output=True, text=True,
+                                  cwd=ROOT)
+            wall = time.perf_counter() - t
+            rep = json.loads((tmp / "report.json").read_text())
+            values = np.concatenate([e["value"] for e in rep["parameters"].values()])
+            out.append({"run": run, "wall_s": wall, "rc": proc.returncode,
+                        "steps": rep["solver"]["steps"], "status": rep["solver"]["status"],
+                        "compile_s": rep["seconds"]["compile"], "solve_run_s": rep["seconds"]["run"],
+                        "rmse_255": rep["image_errors"]["rmse_255"],
+                        "delta_e_mean": rep["image_errors"]["delta_e_mean"],
+                        **errors(values)})
+            print(f"  calib fit {size}² {out[-1]['run']}: {wall:.1f} s (solve compile "
+                  f"{out[-1]['compile_s']:.1f}, run {out[-1]['solve_run_s']:.2f}), err "
+                  f"{out[-1]['max_error']:.4f}, rc {proc.returncode}", flush=True)
+    return {"size": size, "command": " ".join(["calib"] + cmd[3:]), "runs": out}
+
+
+def comparison(cli: dict, fd: list) -> list:
+    """Each `calib fit` run against each thesis FD run: time and error ratios, the floor
+    (>= 10x smaller error in >= 50x less wall time) with both error measures."""
+    out = []
+    for run in cli["runs"]:
+        for f in (f for f in fd if f["scene"] == "thesis" and f["size"] == cli["size"]):
+            row = {"calib_fit": run["run"], "calib_fit_s": run["wall_s"], "fd_diff_step": f["diff_step"],
+                   "fd_s": f["wall_s"], "fd_status": f["status"], "time_ratio": f["wall_s"] / run["wall_s"]}
+            for m in ("max_error", "max_error_shininess_relative"):
+                row[m] = {"calib_fit": run[m], "fd": f[m], "ratio": f[m] / max(run[m], 1e-12)}
+                row[m]["floor_met"] = bool(row["time_ratio"] >= 50 and row[m]["ratio"] >= 10)
+            out.append(row)
+            print(f"  {run['run']:30s} {run['wall_s']:6.1f} s err {run['max_error']:.4f} vs FD "
+                  f"(diff_step {f['diff_step']}) {f['wall_s']:6.1f} s err {f['max_error']:.4f}: "
+                  f"{row['time_ratio']:.1f}x time, {row['max_error']['ratio']:.1f}x error "
+                  f"({row['max_error_shininess_relative']['ratio']:.1f}x, shininess relative)",
+                  flush=True)
+    return out
+
+
+# ----------------------------------------------------------------------------- the plot
+def plot(result: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    marker = {"lm": "o", "gn": "s", "dogleg": "D", "bfgs": "^"}
+    sizes = sorted({r["size"] for r in result["rows"]})
+    color = dict(zip(sizes, plt.cm.viridis(np.linspace(0, 0.9, len(sizes)))))
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.2))
+    for ax, name in zip(axes, SCENES):
+        for r in (r for r in result["rows"] if r["scene"] == name):
+            full = r["residual"] == "full"
+            ax.scatter(max(r["run_s"], 1e-3), max(r["max_error"], 1e-6), marker=marker[r["solver"]],
+                       s=28 if r["dtype"] == "float32" else 55, linewidths=1.3,
+                       facecolors="none" if full else color[r["size"]], edgecolors=color[r["size"]],
+                       alpha=0.55 if r["key"] == "generic" else 1.0)
+        for fd in (f for f in result["fd"] + [result.get("fd_long") or {"scene": None}]
+                   if f["scene"] == name):
+            t = np.array(fd["trace"]) if fd["trace"] else np.zeros((0, 3))
+            label = (f"FD on Mesa {fd['size']}², diff_step {fd['diff_step']}"
+                     + (", to its end" if fd is result.get("fd_long") else ""))
+            ax.plot(t[:, 0], t[:, 2], "-", color="crimson" if fd["diff_step"] else "grey", lw=1)
+            ax.scatter(fd["wall_s"], fd["max_error"], marker="*", s=220,
+                       color="crimson" if fd["diff_step"] else "grey", label=label, zorder=5)
+        if name == "thesis" and result.get("cli"):
+            for run, face in zip(result["cli"]["runs"], ("none", "black", "dodgerblue")):
+                ax.scatter(run["wall_s"], run["max_error"], marker="P", s=160, edgecolors="black",
+                           label=f"calib fit {result['cli']['size']}² end to end, {run['run']}",
+                           zorder=5, facecolors=face)
+        ax.set(xscale="log", yscale="log", xlabel="run seconds (solve; FD and calib fit: wall)",
+               ylabel="largest parameter error (identifiable)", title=f"{name}")
+        ax.grid(True, which="both", alpha=0.25)
+        handles = [plt.Line2D([], [], ls="", marker=m, color="k", label=s) for s, m in marker.items()]
+        handles += [plt.Line2D([], [], ls="", marker="o", color=color[z], label=f"{z}²") for z in sizes]
+        handles += [plt.Line2D([], [], ls="", marker="o", mfc="none", color="k",
+                               label="hollow: full residual; small: float32")]
+        h2, l2 = ax.get_legend_handles_labels()
+        ax.legend(handles=handles + h2, fontsize=7, loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+# ------------------------------------------------------------------------------- phases
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[128, 256, 512, 1024])
+    ap.add_argument("--full-max", type=int, default=256, help="largest size with full rows")
+    ap.add_argument("--repeat", type=int, default=3, help="runs per timing (median)")
+    ap.add_argument("--fd-size", type=int, default=512)
+    ap.add_argument("--fd-budget", type=float, default=240.0, help="seconds per FD run (thesis)")
+    ap.add_argument("--diff-step", type=float, default=0.02, help="the tuned FD run's diff_step")
+    ap.add_argument("--cli-size", type=int, default=512)
+    ap.add_argument("--quick", action="store_true", help="smoke run: tiny sizes and budgets")
+    ap.add_argument("--fd-only", action="store_true",
+                    help="only the thesis FD run with --diff-step at --fd-size for --fd-budget "
+                         "seconds (inf: to its end), added to --out as 'fd_long'")
+    ap.add_argument("--out", type=Path, default=None, help="JSON (default docs/bench_fit.json)")
+    ap.add_argument("--plot", type=Path, default=None, help="PNG (default docs/bench_fit.png)")
+    a = ap.parse_args(argv)
+    solvers = ("lm", "gn", "dogleg", "bfgs")
+    if a.quick:
+        a.sizes, a.full_max, a.repeat, a.fd_size, a.fd_budget, a.cli_size = [48, 96], 48, 1, 64, 8, 64
+        solvers = ("lm", "bfgs")
+        tmp = Path(tempfile.mkdtemp(prefix="bench_fit_"))
+        a.out, a.plot = a.out or tmp / "bench_fit.json", a.plot or tmp / "bench_fit.png"
+    a.out, a.plot = a.out or ROOT / "docs/bench_fit.json", a.plot or ROOT / "docs/bench_fit.png"
+    t_start, load0 = time.perf_counter(), os.getloadavg()
+    if a.fd_only:
+        result = json.loads(a.out.read_text())
+        c = make_case("thesis", a.fd_size)
+        result["fd_long"] = {**fd_baseline(c, a.diff_step, a.fd_budget), "loadavg_start": load0,
+                             "loadavg_end": os.getloadavg(),
+                             "command": "python experiments/bench_fit.py " + " ".join(argv or sys.argv[1:])}
+        a.out.write_text(json.dumps(result, indent=1) + "\n")
+        plot(result, a.plot)
+        return 0
+    cases: dict = {}
+
+    def case(name, size):
+        if (name, size) not in cases:
+            cases[name, size] = make_case(name, size)
+            c = cases[name, size]
+            print(f"{name} {size}²: init scan {c.init_s:.1f} s, visible highlights "
+                  f"{[m for m, v in c.visible.items() if v]}", flush=True)
+        return cases[name, size]
+
+    rows = []
+    small, large = min(a.sizes), max(a.sizes)
+    print("(1) grid: every solver, dtype and residual", flush=True)
+    for name in SCENES:
+        for solver in solvers:
+            for dtype in DTYPES:
+                for reduce in (True, False):
+                    rows.append(fit_row(case(name, small), solver, dtype, reduce,
+                                        repeat=2 if reduce else 1))
+    print("(2) sizes", flush=True)
+    for size in sorted(a.sizes)[1:]:
+        for name in SCENES:
+            for solver, dtype, reduce in (("lm", "float64", True), ("lm", "float32", True),
+                                          ("bfgs", "float64", True), ("lm", "float64", False)):
+                if reduce or size <= a.full_max:
+                    rows.append(fit_row(case(name, size), solver, dtype, reduce))
+    print("(3) per-iteration time, reduced LM, smallest vs largest size", flush=True)
+    per_iteration = {}
+    for name in SCENES:
+        times = {small: [], large: []}
+        for _ in range(a.repeat):
+            for size in (small, large):
+                c = case(name, size)
+                r = solve(c.problem(), "lm", start=c.start)
+                times[size].append(1e3 * r.run_s / max(r.steps, 1))
+        med = {z: statistics.median(v) for z, v in times.items()}
+        per_iteration[name] = {"sizes": [small, large], "ms_per_step": med, "all": times,
+                               "ratio": med[large] / med[small]}
+        print(f"  {name}: {med[small]:.2f} ms/step at {small}², {med[large]:.2f} at {large}², "
+              f"ratio {med[large] / med[small]:.2f}", flush=True)
+    print("(4) specialization on the thesis rig", flush=True)
+    special = []
+    for size, reduce in ((a.cli_size, True), (small, False)):
+        c = case("thesis", size)
+        for generic in (False, True):
+            rows.append(fit_row(c, "lm", "float64", reduce, generic=generic))
+        runs = {False: [], True: []}
+        for _ in range(a.repeat):
+            for generic in (False, True):
+                r = solve(c.problem("float64", reduce, generic), "lm", start=c.start)
+                runs[generic].append(r.run_s / max(r.steps, 1))
+        med = {g: statistics.median(v) for g, v in runs.items()}
+        special.append({"size": size, "residual": "reduced" if reduce else "full",
+                        "specialized_ms_per_step": 1e3 * med[False],
+                        "generic_ms_per_step": 1e3 * med[True], "saving": 1 - med[False] / med[True]})
+        print(f"  {size}² {special[-1]['residual']}: {1e3 * med[False]:.2f} vs generic "
+              f"{1e3 * med[True]:.2f} ms/step, saves {special[-1]['saving']:.0%}", flush=True)
+    print("(5) finite differences over Mesa", flush=True)
+    fd = []
+    for name, size, budget in (("thesis", a.fd_size, a.fd_budget), ("spot", small, a.fd_budget / 4)):
+        for diff_step in (None, a.diff_step):
+            fd.append(fd_baseline(case(name, size), diff_step, budget))
+    print("(6) calib fit, end to end", flush=True)
+    cli = cli_runs(a.cli_size)
+    compare = comparison(cli, fd)
+    result = {"command": "python experiments/bench_fit.py " + " ".join(argv or sys.argv[1:]),
+              "args": {k: str(v) if isinstance(v, Path) else v for k, v in vars(a).items()},
+              "machine": {**machine_facts(), "gl": gl_strings(), "loadavg_start": load0,
+                          "loadavg_end": os.getloadavg()},
+              "total_s": time.perf_counter() - t_start,
+              "cases": {f"{n} {z}": {"visible_highlights": c.visible, "init_s": c.init_s,
+                                      "fragments": int(len(c.problem().views[0].sel))}
+                        for (n, z), c in cases.items()},
+              "rows": rows, "per_iteration": per_iteration, "specialization": special, "fd": fd,
+              "cli": cli, "compare": compare}
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    a.out.write_text(json.dumps(result, indent=1) + "\n")
+    plot(result, a.plot)
+    print(f"wrote {a.out} and {a.plot} in {result['total_s']:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
