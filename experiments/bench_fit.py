@@ -18,8 +18,9 @@ highlight has a specular color and shininess the images cannot fix. Colors count
 
 Phases: (1) the grid, every solver x dtype x residual at the smallest size; (2) the size sweep,
 LM and BFGS reduced at every size, LM full up to --full-max; (3) per-iteration time, reduced LM
-at the smallest vs the largest size, interleaved, median of --repeat; (4) specialization, the
-thesis fit with `lighting_key` vs `generic_key` (setup(generic=True)), interleaved; (5) the
+at the smallest vs the largest size, and its compiled Jacobian alone, interleaved, medians of
+--repeat; (4) specialization: the thesis fit, its residual and its Jacobian with `lighting_key`
+vs `generic_key` (setup(generic=True)), interleaved, medians; (5) the
 finite-difference baseline: scipy.optimize.least_squares (method 'trf', '2-point') over
 GLRenderer frames (context and geometry loaded; one residual = one Mesa frame, 8-bit readback,
 minus the target), same targets, free values, bounds and start (GL defaults), with scipy's
@@ -46,25 +47,27 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "experiments")]
 
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
-import tomli_w  # noqa: E402
-from scipy.optimize import least_squares  # noqa: E402
+import jax
+import jax.numpy as jnp
+import numpy as np
+import tomli_w
+from bench_render import gl_strings, machine_facts
+from scipy.optimize import least_squares
 
-import model  # noqa: E402,F401  (float64 support)
-from bench_render import gl_strings, machine_facts  # noqa: E402
-from calib.diagnose import _image_errors  # noqa: E402
-from calib.fit import setup, solve  # noqa: E402
-from calib.init import initial_values  # noqa: E402
-from calib.params import field_of, make_state, select  # noqa: E402
-from model import loads_scene  # noqa: E402
-from model.lighting import lighting_key  # noqa: E402
-from model.opengl import GLRenderer  # noqa: E402
-from model.render import image, prepare  # noqa: E402
-from model.state import Lighting, Material  # noqa: E402
-from tests.test_fit import ALL, FRAME, SPOT, defaults  # noqa: E402
+import model  # noqa: F401  (float64 support)
+from calib.diagnose import _image_errors
+from calib.fit import _jacobian_jit, _rows_jit, setup, solve
+from calib.init import initial_values
+from calib.params import field_of, make_state, select
+from model import loads_scene
+from model.lighting import lighting_key
+from model.opengl import GLRenderer
+from model.render import image, prepare
+from model.state import Lighting, Material
+from tests.test_fit import ALL, FRAME, SPOT, defaults
 
 SCENES = {"thesis": FRAME, "spot": SPOT}
+_GL_FACTS: dict = {}
 DTYPES = {"float64": jnp.float64, "float32": jnp.float32}
 
 
@@ -137,6 +140,7 @@ def make_case(name: str, size: int) -> Case:
     truth = loads_scene(tomli_w.dumps(doc_at(name, size)), ROOT)
     gl = GLRenderer(size, size)
     target8 = gl.render(truth)
+    _GL_FACTS.update(_GL_FACTS or gl_strings())  # while its context is current
     case = Case(name, size, truth, defaults(truth), target8, gl, visible_highlights(truth))
     t = time.perf_counter()
     case.start = initial_values(case.problem())
@@ -147,7 +151,8 @@ def make_case(name: str, size: int) -> Case:
 def fit_row(case: Case, solver: str, dtype: str, reduce: bool, generic=False, repeat=1) -> dict:
     p = case.problem(dtype, reduce, generic)
     r = solve(p, solver, start=case.start)
-    runs = [r.run_s] + [solve(p, solver, start=case.start).run_s for _ in range(repeat - 1)]
+    runs = [r.run_s] + [solve(p, solver, start=case.start).run_s
+                        for _ in range(repeat - 1 if r.run_s < 2.0 else 0)]
     img = _image_errors(p, r, 0)
     row = {"scene": case.name, "size": case.size, "solver": solver, "dtype": dtype,
            "residual": "reduced" if reduce else "full", "key": "generic" if generic else "specialized",
@@ -155,12 +160,40 @@ def fit_row(case: Case, solver: str, dtype: str, reduce: bool, generic=False, re
            "init_s": case.init_s, "compile_s": r.compile_s, "run_s": statistics.median(runs),
            "run_s_all": runs, "steps": r.steps, "status": r.status,
            "per_step_ms": 1e3 * statistics.median(runs) / max(r.steps, 1),
-           "rmse_255": img["rmse_255"], "delta_e_mean": img["delta_e_mean"], **case.errors(r.values)}
+           "rmse_255": img["rmse_255"], "delta_e_mean": img["delta_e_mean"], "cost": r.cost,
+           "cost_at_truth": p.cost(select(make_state(case.truth), ALL).start_values()),
+           **case.errors(r.values)}
     print(f"  {case.name:6s} {case.size:5d}² {solver:6s} {dtype} {row['residual']:7s} {row['key']:11s} "
           f"compile {r.compile_s:5.1f} s run {row['run_s']:6.2f} s {r.steps:4d} steps "
           f"err {row['max_error']:.4f} rmse {img['rmse_255']:.2f} ΔE {img['delta_e_mean']:.3f} {r.status}",
           flush=True)
     return row
+
+
+def step_ms(case: Case, problem=None) -> float:
+    """ms per step of the reduced float64 LM fit (run seconds / steps; compiled already)."""
+    r = solve(problem or case.problem(), "lm", start=case.start)
+    return 1e3 * r.run_s / max(r.steps, 1)
+
+
+def kernel_ms(problem, values, fn=None, n=10) -> float:
+    """ms per call of a compiled residual (`_rows_jit`) or Jacobian (`_jacobian_jit`)."""
+    fn = fn or _jacobian_jit
+    x = jnp.asarray(values, problem.dtype)
+    jax.block_until_ready(fn(problem.config, x, problem.data))
+    t = time.perf_counter()
+    for _ in range(n):
+        jax.block_until_ready(fn(problem.config, x, problem.data))
+    return 1e3 * (time.perf_counter() - t) / n
+
+
+def interleaved(fns: dict, repeat: int) -> dict:
+    """{key: [repeat results]} of the timing functions, run in a rotating order."""
+    keys, out = list(fns), {k: [] for k in fns}
+    for i in range(repeat):
+        for k in keys[i % len(keys):] + keys[:i % len(keys)]:
+            out[k].append(fns[k]())
+    return out
 
 
 # ------------------------------------------------------------------ finite differences on Mesa
@@ -252,7 +285,7 @@ def cli_runs(size: int) -> dict:
         out = []
         for run, extra in CLI_RUNS:
             t = time.perf_counter()
-            proc = subprocess.run(cmd, env={**env, **extra}, capture_output=True, text=True,
+            proc = subprocess.run(cmd, env={**env, **extra}, capture_output=True, text=True, check=False,
                                   cwd=ROOT)
             wall = time.perf_counter() - t
             rep = json.loads((tmp / "report.json").read_text())
@@ -299,7 +332,7 @@ def plot(result: dict, path: Path) -> None:
     marker = {"lm": "o", "gn": "s", "dogleg": "D", "bfgs": "^"}
     sizes = sorted({r["size"] for r in result["rows"]})
     color = dict(zip(sizes, plt.cm.viridis(np.linspace(0, 0.9, len(sizes)))))
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5.2))
+    fig, axes = plt.subplots(1, 2, figsize=(15, 5.4))
     for ax, name in zip(axes, SCENES):
         for r in (r for r in result["rows"] if r["scene"] == name):
             full = r["residual"] == "full"
@@ -323,13 +356,16 @@ def plot(result: dict, path: Path) -> None:
         ax.set(xscale="log", yscale="log", xlabel="run seconds (solve; FD and calib fit: wall)",
                ylabel="largest parameter error (identifiable)", title=f"{name}")
         ax.grid(True, which="both", alpha=0.25)
-        handles = [plt.Line2D([], [], ls="", marker=m, color="k", label=s) for s, m in marker.items()]
-        handles += [plt.Line2D([], [], ls="", marker="o", color=color[z], label=f"{z}²") for z in sizes]
-        handles += [plt.Line2D([], [], ls="", marker="o", mfc="none", color="k",
-                               label="hollow: full residual; small: float32")]
-        h2, l2 = ax.get_legend_handles_labels()
-        ax.legend(handles=handles + h2, fontsize=7, loc="best")
-    fig.tight_layout()
+    handles = [plt.Line2D([], [], ls="", marker=m, color="k", label=s) for s, m in marker.items()]
+    handles += [plt.Line2D([], [], ls="", marker="o", color=color[z], label=f"{z}²") for z in sizes]
+    handles += [plt.Line2D([], [], ls="", marker="o", mfc="none", color="k",
+                           label="hollow: full residual"),
+                plt.Line2D([], [], ls="", marker="o", ms=4, color="k", label="small: float32"),
+                plt.Line2D([], [], ls="", marker="o", alpha=0.5, color="k", label="faint: generic key")]
+    for ax in axes:
+        handles += ax.get_legend_handles_labels()[0]
+    fig.legend(handles=handles, fontsize=7, loc="center right")
+    fig.tight_layout(rect=(0, 0, 0.76, 1))
     fig.savefig(path, dpi=110)
 
 
@@ -338,7 +374,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[128, 256, 512, 1024])
     ap.add_argument("--full-max", type=int, default=256, help="largest size with full rows")
-    ap.add_argument("--repeat", type=int, default=3, help="runs per timing (median)")
+    ap.add_argument("--repeat", type=int, default=5, help="runs per timing (median)")
     ap.add_argument("--fd-size", type=int, default=512)
     ap.add_argument("--fd-budget", type=float, default=240.0, help="seconds per FD run (thesis)")
     ap.add_argument("--diff-step", type=float, default=0.02, help="the tuned FD run's diff_step")
@@ -361,6 +397,9 @@ def main(argv=None) -> int:
     if a.fd_only:
         result = json.loads(a.out.read_text())
         c = make_case("thesis", a.fd_size)
+        result["machine"]["gl"] = result["machine"].get("gl") or _GL_FACTS
+        if "error" in result["machine"]["gl"]:
+            result["machine"]["gl"] = dict(_GL_FACTS)
         result["fd_long"] = {**fd_baseline(c, a.diff_step, a.fd_budget), "loadavg_start": load0,
                              "loadavg_end": os.getloadavg(),
                              "command": "python experiments/bench_fit.py " + " ".join(argv or sys.argv[1:])}
@@ -384,8 +423,7 @@ def main(argv=None) -> int:
         for solver in solvers:
             for dtype in DTYPES:
                 for reduce in (True, False):
-                    rows.append(fit_row(case(name, small), solver, dtype, reduce,
-                                        repeat=2 if reduce else 1))
+                    rows.append(fit_row(case(name, small), solver, dtype, reduce, repeat=2))
     print("(2) sizes", flush=True)
     for size in sorted(a.sizes)[1:]:
         for name in SCENES:
@@ -396,34 +434,44 @@ def main(argv=None) -> int:
     print("(3) per-iteration time, reduced LM, smallest vs largest size", flush=True)
     per_iteration = {}
     for name in SCENES:
-        times = {small: [], large: []}
-        for _ in range(a.repeat):
-            for size in (small, large):
-                c = case(name, size)
-                r = solve(c.problem(), "lm", start=c.start)
-                times[size].append(1e3 * r.run_s / max(r.steps, 1))
-        med = {z: statistics.median(v) for z, v in times.items()}
-        per_iteration[name] = {"sizes": [small, large], "ms_per_step": med, "all": times,
-                               "ratio": med[large] / med[small]}
+        pair = {z: case(name, z) for z in (small, large)}
+        t = interleaved({z: (lambda c=c: step_ms(c)) for z, c in pair.items()}, a.repeat)
+        jac = interleaved({z: (lambda c=c: kernel_ms(c.problem(), c.start)) for z, c in pair.items()},
+                          a.repeat)
+        med = {z: statistics.median(v) for z, v in t.items()}
+        per_iteration[name] = {
+            "sizes": [small, large], "ms_per_step": med, "ms_per_step_all": t,
+            "ratio": med[large] / med[small],
+            "jacobian_ms": {z: statistics.median(v) for z, v in jac.items()},
+            "triangles": {z: int(np.asarray(c.problem().views[0].A).shape[0]) for z, c in pair.items()},
+            "vertices": {z: len(c.problem().views[0].geometry.eye_positions)
+                         for z, c in pair.items()},
+            "fragments": {z: len(c.problem().views[0].sel) for z, c in pair.items()}}
+        e = per_iteration[name]
         print(f"  {name}: {med[small]:.2f} ms/step at {small}², {med[large]:.2f} at {large}², "
-              f"ratio {med[large] / med[small]:.2f}", flush=True)
+              f"ratio {e['ratio']:.2f}; Jacobian {e['jacobian_ms'][small]:.2f} vs "
+              f"{e['jacobian_ms'][large]:.2f} ms; triangles {e['triangles']}", flush=True)
     print("(4) specialization on the thesis rig", flush=True)
     special = []
     for size, reduce in ((a.cli_size, True), (small, False)):
         c = case("thesis", size)
         for generic in (False, True):
             rows.append(fit_row(c, "lm", "float64", reduce, generic=generic))
-        runs = {False: [], True: []}
-        for _ in range(a.repeat):
-            for generic in (False, True):
-                r = solve(c.problem("float64", reduce, generic), "lm", start=c.start)
-                runs[generic].append(r.run_s / max(r.steps, 1))
-        med = {g: statistics.median(v) for g, v in runs.items()}
-        special.append({"size": size, "residual": "reduced" if reduce else "full",
-                        "specialized_ms_per_step": 1e3 * med[False],
-                        "generic_ms_per_step": 1e3 * med[True], "saving": 1 - med[False] / med[True]})
-        print(f"  {size}² {special[-1]['residual']}: {1e3 * med[False]:.2f} vs generic "
-              f"{1e3 * med[True]:.2f} ms/step, saves {special[-1]['saving']:.0%}", flush=True)
+        ps = {g: c.problem("float64", reduce, g) for g in (False, True)}
+        step = interleaved({g: (lambda p=p, c=c: step_ms(c, p)) for g, p in ps.items()},
+                           a.repeat if reduce else 1)
+        res = interleaved({g: (lambda p=p, c=c: kernel_ms(p, c.start, _rows_jit)) for g, p in ps.items()},
+                          a.repeat)
+        jac = interleaved({g: (lambda p=p, c=c: kernel_ms(p, c.start)) for g, p in ps.items()}, a.repeat)
+        entry = {"size": size, "residual": "reduced" if reduce else "full",
+                 "keys": {("generic" if g else "specialized"): repr(p.views[0].key) for g, p in ps.items()}}
+        for label, d in (("ms_per_step", step), ("residual_ms", res), ("jacobian_ms", jac)):
+            m = {g: statistics.median(v) for g, v in d.items()}
+            entry[label] = {"specialized": m[False], "generic": m[True], "saving": 1 - m[False] / m[True]}
+        special.append(entry)
+        print(f"  {size}² {entry['residual']}: saving per step {entry['ms_per_step']['saving']:.0%}, "
+              f"residual {entry['residual_ms']['saving']:.0%}, Jacobian "
+              f"{entry['jacobian_ms']['saving']:.0%}", flush=True)
     print("(5) finite differences over Mesa", flush=True)
     fd = []
     for name, size, budget in (("thesis", a.fd_size, a.fd_budget), ("spot", small, a.fd_budget / 4)):
@@ -434,11 +482,11 @@ def main(argv=None) -> int:
     compare = comparison(cli, fd)
     result = {"command": "python experiments/bench_fit.py " + " ".join(argv or sys.argv[1:]),
               "args": {k: str(v) if isinstance(v, Path) else v for k, v in vars(a).items()},
-              "machine": {**machine_facts(), "gl": gl_strings(), "loadavg_start": load0,
+              "machine": {**machine_facts(), "gl": _GL_FACTS, "loadavg_start": load0,
                           "loadavg_end": os.getloadavg()},
               "total_s": time.perf_counter() - t_start,
               "cases": {f"{n} {z}": {"visible_highlights": c.visible, "init_s": c.init_s,
-                                      "fragments": int(len(c.problem().views[0].sel))}
+                                      "fragments": len(c.problem().views[0].sel)}
                         for (n, z), c in cases.items()},
               "rows": rows, "per_iteration": per_iteration, "specialization": special, "fd": fd,
               "cli": cli, "compare": compare}

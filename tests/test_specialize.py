@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import tomli_w
 
-import calib.fit as fit
+from calib import fit
 from calib.fit import setup, solve
 from model import loads_scene, prepare, render, to_uint8
 from model.lighting import LightKey, generic_key, lighting_key
