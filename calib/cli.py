@@ -104,8 +104,12 @@ def cmd_fit(args) -> int:
     start = None if args.no_init else initial_values(problem)
     bar = tqdm(total=None, desc="fit", unit=" evals", disable=args.quiet or None,
                leave=False)
+    # a progress callback is a host callback in the compiled solve, which then cannot come
+    # from the cache: pass one only when a bar shows or the convergence plot needs the costs
+    show = not bar.disable or args.convergence_plot
     result = solve(problem, args.solver, args.max_steps, start=start,
-                   progress=lambda c: (bar.update(1), bar.set_postfix(cost=f"{c:.4g}")))
+                   progress=(lambda c: (bar.update(1), bar.set_postfix(cost=f"{c:.4g}")))
+                   if show else None)
     bar.close()
     diag = diagnose(result)
     target_files = [v.target for v in scene.views if v.target is not None] if targets is None \

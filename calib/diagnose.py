@@ -29,6 +29,7 @@ import numpy as np
 
 from model.render import image, to_uint8
 
+from .aot import compiled
 from .color import delta_e_2000_srgb
 from .fit import jacobian
 from .residual import view_lighting
@@ -79,9 +80,13 @@ def identifiability(J: np.ndarray, labels: list, rtol: float = 1e-6):
     return s, identified, combos, [labels[j] for j in np.flatnonzero(dead)]
 
 
-@jax.jit
-def _image(view, state):
+def _image(_, view, state) -> jax.Array:
+    """(H, W, 3) float64 image of the fitted state in one view."""
     return image(view.geometry, view_lighting(view, state), view.key, jnp.float64)
+
+
+def _delta_e(_, pred, target) -> jax.Array:
+    return delta_e_2000_srgb(pred, target)
 
 
 def _image_errors(problem, result, i: int) -> dict:
@@ -89,11 +94,12 @@ def _image_errors(problem, result, i: int) -> dict:
 
     view = problem.views[i]
     state = result.state
-    pred = np.asarray(_image(view, state))
+    pred = np.asarray(compiled(_image, None, view, state)(view, state))
     pred8 = to_uint8(pred) / 255.0
     target, counted = problem.targets[i], problem.counted[i]
     diff = (pred8 - target)[counted] * 255
-    de = np.asarray(delta_e_2000_srgb(jnp.asarray(pred8[counted]), jnp.asarray(target[counted])))
+    pair = (pred8[counted], target[counted])
+    de = np.asarray(compiled(_delta_e, None, *pair)(*pair))
     _, ssim_map = structural_similarity(pred8, target, channel_axis=2, data_range=1.0, full=True)
     on = counted & np.asarray(view.geometry.frags.coverage())  # the scene, not the background
     sat = lambda img: float(np.mean((img[on] >= 254.5 / 255) | (img[on] <= 0.5 / 255)))

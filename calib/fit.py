@@ -25,6 +25,7 @@ from model.lighting import generic_key, lighting_key
 from model.render import prepare
 from model.scene import Scene, resolve_lighting
 
+from .aot import compiled
 from .io import read_image
 from .params import Params, State, field_of, make_state, select
 from .residual import LOSSES, ViewData, full_rows, prepare_view, reduced_rows
@@ -106,14 +107,15 @@ def rows(config: Config, values: jax.Array, data) -> jax.Array:
     return jnp.concatenate(parts)
 
 
-_rows_jit = jax.jit(rows, static_argnums=0)
-_jacobian_jit = jax.jit(jax.jacfwd(rows, argnums=1), static_argnums=0)
+def _jacobian(config: Config, values: jax.Array, data) -> jax.Array:
+    """(rows, n) ∂rows/∂values by forward mode (n is small, rows large)."""
+    return jax.jacfwd(rows, argnums=1)(config, values, data)
 
 
 def jacobian(problem: "Problem", values) -> np.ndarray:
     """(rows, n) Jacobian of the residual with respect to the physical values."""
-    return np.asarray(_jacobian_jit(problem.config, jnp.asarray(values, problem.dtype),
-                                    problem.data))
+    x = jnp.asarray(values, problem.dtype)
+    return np.asarray(compiled(_jacobian, problem.config, x, problem.data)(x, problem.data))
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,12 +149,18 @@ class Problem:
 
     def residual(self, values) -> jax.Array:
         """The residual vector at physical `values` (for diagnostics outside the solver)."""
-        return _rows_jit(self.config, jnp.asarray(values, self.dtype), self.data)
+        x = jnp.asarray(values, self.dtype)
+        return compiled(rows, self.config, x, self.data)(x, self.data)
 
     def cost(self, values) -> float:
         """Σ r² of the full quadratic cost (reduction constants added back)."""
         r = np.asarray(self.residual(values))
-        return float(r @ r + (sum(float(v.const) for v in self.views) if self.reduce else 0.0))
+        return float(r @ r) + self.const
+
+    @property
+    def const(self) -> float:
+        """What the reduction leaves out of Σ r² (0 for the full residual)."""
+        return sum(float(v.const) for v in self.views) if self.reduce else 0.0
 
     def with_targets(self, targets) -> "Problem":
         """The same fit on other target images (per view, (H, W, 3)): only data changes, so a
@@ -298,8 +306,10 @@ class FitResult:
     history: list = field(default_factory=list)
 
 
-_COMPILED: dict = {}
 _PROGRESS: list = []
+RESULT_NAMES = tuple(n for n in ("successful", "max_steps_reached", "nonlinear_divergence",
+                                 "singular", "nonlinear_max_steps_reached")
+                     if hasattr(optx.RESULTS, n))
 
 
 def _report_progress(cost) -> None:
@@ -307,22 +317,35 @@ def _report_progress(cost) -> None:
         _PROGRESS[-1](float(cost))
 
 
-def _runner(config: Config, solver: str, max_steps: int, rtol: float, atol: float,
-            progress: bool):
-    def fn(x, args):
-        data, scale = args
-        r = rows(config, Params(data[1], config.groups).values(x * scale), data)
+def _fit_program(static: tuple, u0: jax.Array, data) -> tuple:
+    """The whole solve as one program: Marquardt's column scaling at u0, the optimistix
+    solve on x = u / scale, and the costs. Returns (u, result code (index into
+    RESULT_NAMES; len = failed), steps, Σr² at the end, Σr² at the start)."""
+    config, solver, max_steps, rtol, atol, progress = static
+    params = Params(data[1], config.groups)
+
+    def rows_u(u):
+        return rows(config, params.values(u), data)
+
+    # the solver then sees columns of unit norm at the start: its damping treats a shininess
+    # and a color alike
+    norms = jnp.linalg.norm(jax.jacfwd(rows_u)(u0), axis=0)
+    live = norms > 1e-12 * jnp.maximum(norms.max(), 1e-300)
+    scale = jnp.where(live, 1.0 / jnp.where(live, norms, 1.0), 1.0).astype(u0.dtype)
+
+    def fn(x, _):
+        r = rows_u(x * scale)
         if progress:
             jax.debug.callback(_report_progress, jnp.sum(r * r))
         return r
 
-    opt = SOLVERS[solver](rtol, atol)
-
-    def run(x, args):
-        sol = optx.least_squares(fn, opt, x, args=args, max_steps=max_steps, throw=False)
-        return sol.value * args[1], sol.result, sol.stats["num_steps"]
-
-    return jax.jit(run)
+    sol = optx.least_squares(fn, SOLVERS[solver](rtol, atol), u0 / scale, max_steps=max_steps,
+                             throw=False)
+    u = sol.value * scale
+    found = jnp.stack([sol.result == getattr(optx.RESULTS, n) for n in RESULT_NAMES])
+    code = jnp.where(found.any(), jnp.argmax(found), len(RESULT_NAMES))
+    cost = lambda u: jnp.sum(rows_u(u) ** 2)
+    return u, code, sol.stats["num_steps"], cost(u), cost(u0)
 
 
 def solve(problem: Problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
@@ -331,54 +354,41 @@ def solve(problem: Problem, solver: str = "lm", max_steps: int = 200, rtol: floa
     callable receiving the cost at every residual evaluation (e.g. to update a progress bar).
 
     The compiled solve is kept per static configuration and argument shapes: fitting other
-    targets of the same scene (`Problem.with_targets`) compiles nothing (compile_s = 0)."""
+    targets of the same scene (`Problem.with_targets`) compiles nothing (compile_s = 0); with
+    a cache folder (calib.aot) a later process neither traces nor compiles it."""
     if solver not in SOLVERS:
         raise FitError(f"solver {solver!r}; valid: {', '.join(SOLVERS)}")
     params, dtype = problem.params, problem.dtype
     u0 = jnp.asarray(params.u_of(params.start_values() if start is None else
                                  np.asarray(start, np.float64)), dtype)
     data = problem.data
-    scale = _column_scale(problem, u0)
-    args = (data, scale)
-    x0 = u0 / scale
-    leaves, treedef = jax.tree_util.tree_flatten((x0, args))
-    key = (problem.config, solver, max_steps, rtol, atol, progress is not None, treedef,
-           tuple((np.shape(x), jnp.result_type(x).name) for x in leaves))
+    static = (problem.config, solver, max_steps, rtol, atol, progress is not None)
     t0 = time.perf_counter()
-    if key not in _COMPILED:
-        _COMPILED[key] = _runner(*key[:6]).lower(x0, args).compile()
+    program = compiled(_fit_program, static, u0, data, persist=progress is None)
     t1 = time.perf_counter()
     history = []
     if progress is not None:
         _PROGRESS.append(lambda c: (history.append(c), progress(c)))
     try:
-        u, result, steps = _COMPILED[key](x0, args)
-        jax.block_until_ready(u)
+        u, code, steps, cost, start_cost = jax.block_until_ready(program(u0, data))
     finally:
         if progress is not None:
             _PROGRESS.pop()
     t2 = time.perf_counter()
-    values = np.asarray(params.values(u))
-    ok = result == optx.RESULTS.successful
-    status = "successful" if bool(ok) else _result_name(result)
-    return FitResult(problem, values, params.state(jnp.asarray(values, dtype)), status, bool(ok),
-                     int(steps), t1 - t0, t2 - t1, problem.cost(values),
-                     problem.cost(params.values(u0)), solver, history)
+    values = params.values(np.asarray(u, np.float64))
+    code = int(code)
+    status = RESULT_NAMES[code] if code < len(RESULT_NAMES) else "failed"
+    return FitResult(problem, values, state_of(params, values, dtype), status, code == 0,
+                     int(steps), t1 - t0, t2 - t1, float(cost) + problem.const,
+                     float(start_cost) + problem.const, solver, history)
 
 
-def _column_scale(problem: Problem, u0: jax.Array) -> jax.Array:
-    """Marquardt's scaling: the solver works on x = u / scale with the columns of ∂r/∂x of
-    unit norm at the start, so its damping treats a shininess and a color alike."""
-    params = problem.params
-    dvdu = jax.jvp(params.values, (u0,), (jnp.ones_like(u0),))[1]  # values are elementwise in u
-    norms = np.linalg.norm(jacobian(problem, params.values(u0)), axis=0) * np.abs(np.asarray(dvdu))
-    ok = norms > 1e-12 * max(norms.max(), 1e-300)
-    return jnp.asarray(np.where(ok, 1.0 / np.where(ok, norms, 1.0), 1.0), problem.dtype)
+def _state(groups: tuple, base: State, values: jax.Array) -> State:
+    return Params(base, groups).state(values)
 
 
-def _result_name(result) -> str:
-    for name in ("max_steps_reached", "nonlinear_divergence", "singular",
-                 "nonlinear_max_steps_reached"):
-        if hasattr(optx.RESULTS, name) and result == getattr(optx.RESULTS, name):
-            return name
-    return "failed"
+def state_of(params: Params, values, dtype) -> State:
+    """The State with physical `values` (n,) in place (compiled: ~100 leaf updates; its
+    output, a State, is no plain tuple, so it is not kept across processes)."""
+    x = jnp.asarray(values, dtype)
+    return compiled(_state, params.groups, params.base, x, persist=False)(params.base, x)

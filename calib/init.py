@@ -18,12 +18,11 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from .params import Params, field_of
-from .residual import full_rows
+from .fit import Problem, jacobian
+from .params import field_of
 
 GRID = np.geomspace(1.0, 128.0, 22)
 COLOR_FIELDS = ("ambient", "diffuse", "specular", "emission")
@@ -58,6 +57,13 @@ def _sample_views(problem, rng):
     return tuple(views), np.concatenate(faces), np.concatenate(usable)
 
 
+def _bounded_lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """argmin ||A x − b|| over x in [0, 1]^k for a tall A (m, k): reduced by a QR to the
+    equivalent k × k problem ||R x − Qᵀb||, which the bounded solver then takes cheaply."""
+    q, r = np.linalg.qr(A)
+    return lsq_linear(r, q.T @ b, bounds=(0.0, 1.0), method="bvls").x
+
+
 def initial_values(problem, seed: int = 0) -> np.ndarray:
     """Start values (physical, `problem.params` order) with every free material shininess
     chosen from GRID and the free colors of the same face projected out; others as given."""
@@ -85,14 +91,9 @@ def initial_values(problem, seed: int = 0) -> np.ndarray:
         return out
 
     views, row_face, usable = _sample_views(problem, np.random.default_rng(seed))
-    dtype = problem.dtype
-
-    def residual(values, views):
-        state = Params(problem.params.base, params.groups).state(values)
-        return jnp.concatenate([full_rows(v, state, dtype) for v in views])
-
-    rows_fn = jax.jit(residual)
-    jac_fn = jax.jit(jax.jacfwd(residual))
+    # the fit's own residual and Jacobian programs, on the per-pixel rows of the sample
+    scan = Problem(problem.scene, params, jax.device_put(views), problem.targets, problem.counted, "rgb", False,
+                   problem.dtype)
     plan = []
     for i in shin:
         rows = np.flatnonzero(np.isin(row_face, list(faces(i))) & usable)
@@ -105,16 +106,16 @@ def initial_values(problem, seed: int = 0) -> np.ndarray:
             v0[comps(i)] = s
         for i in colors:
             v0[comps(i)] = 1e-3  # inside (0, 1): nothing clamps, the model is affine
-        r0 = np.asarray(rows_fn(jnp.asarray(v0, dtype), views))
-        J = np.asarray(jac_fn(jnp.asarray(v0, dtype), views))
+        r0 = np.asarray(scan.residual(v0))
+        J = jacobian(scan, v0)
         candidate, fits = v0.copy(), {}
         for i, rows, cols in plan:
             if len(rows) and len(cols):
                 Jr = J[np.ix_(rows, cols)]
-                fits[i] = lsq_linear(Jr, Jr @ v0[cols] - r0[rows], bounds=(0.0, 1.0)).x
+                fits[i] = _bounded_lstsq(Jr, Jr @ v0[cols] - r0[rows])
                 candidate[cols] = fits[i]
         # judge each material's candidate by the real (clamped) cost over all its pixels
-        r = np.asarray(rows_fn(jnp.asarray(candidate, dtype), views))
+        r = np.asarray(scan.residual(candidate))
         for i, rows, cols in plan:
             mine = np.isin(row_face, list(faces(i)))
             cost = float(np.sum(r[mine] ** 2))

@@ -131,19 +131,20 @@ class Group:
         return self.paths[0] if len(self.paths) == 1 else "tie(" + ", ".join(self.paths) + ")"
 
 
-def _to_value(u, bound):
+def _to_value(u, bound, xp=jnp):
+    """Physical value of `u` under `bound`; xp = numpy on the host, jax.numpy when traced."""
     if bound is None:
         return u
     if bound[0] == "interval":
         lo, hi = bound[1], bound[2]
-        t = jnp.mod((u - lo) / (hi - lo), 2.0)
-        return lo + (hi - lo) * jnp.where(t <= 1.0, t, 2.0 - t)
+        t = xp.mod((u - lo) / (hi - lo), 2.0)
+        return lo + (hi - lo) * xp.where(t <= 1.0, t, 2.0 - t)
     if bound[0] == "log1p":
-        t = jnp.mod(u, 2.0)
-        return jnp.expm1(jnp.where(t <= 1.0, t, 2.0 - t) * np.log1p(bound[2]))
+        t = xp.mod(u, 2.0)
+        return xp.expm1(xp.where(t <= 1.0, t, 2.0 - t) * np.log1p(bound[2]))
     if bound[0] == "lower":
-        return jnp.where(u >= 0, u, -u)
-    return jnp.exp(u)
+        return xp.where(u >= 0, u, -u)
+    return xp.exp(u)
 
 
 def _to_u(value, bound):
@@ -183,8 +184,11 @@ class Params:
             yield g, slice(start, start + g.size)
             start += g.size
 
-    def values(self, u: jax.Array) -> jax.Array:
-        return jnp.concatenate([jnp.atleast_1d(_to_value(u[s], g.bound)) for g, s in self._slices()])
+    def values(self, u: jax.Array | np.ndarray) -> jax.Array | np.ndarray:
+        """(n,) physical values of `u` (n,): numpy for a numpy `u` (no device round trips)."""
+        xp = np if isinstance(u, np.ndarray) else jnp
+        return xp.concatenate([xp.atleast_1d(_to_value(u[s], g.bound, xp))
+                               for g, s in self._slices()])
 
     def state(self, values: jax.Array, base: State | None = None) -> State:
         """`base` (default: the starting state) with the physical `values` (n,) in place."""

@@ -13,8 +13,9 @@ Largest parameter error, over the identifiable parameters: every material's ambi
 RGB, and the specular RGB and shininess of materials whose highlight is visible (the truth's
 specular term changes >= 50 pixels by > 2/255, tests/test_fit.py); a material without a visible
 highlight has a specular color and shininess the images cannot fix. Colors count |fit - true|
-(0-1 scale), shininess |fit - true| / true: both fractions, the tests' tolerances are 0.01 and
-0.05. Image RMSE (1/255) and mean ΔE00 are calib.diagnose's image errors (8-bit fit vs target).
+on their [0, 1] range, shininess |fit - true| / 128 on its [0, 128] range, so every value is a
+fraction of its GL range; `max_error_shininess_relative` counts shininess as |fit - true| / true
+instead. Image RMSE (1/255) and mean ΔE00 are calib.diagnose's image errors (8-bit fit vs target).
 
 Phases: (1) the grid, every solver x dtype x residual at the smallest size; (2) the size sweep,
 LM and BFGS reduced at every size, LM full up to --full-max; (3) per-iteration time, reduced LM
@@ -24,8 +25,8 @@ vs `generic_key` (setup(generic=True)), interleaved, medians; (5) the
 finite-difference baseline: scipy.optimize.least_squares (method 'trf', '2-point') over
 GLRenderer frames (context and geometry loaded; one residual = one Mesa frame, 8-bit readback,
 minus the target), same targets, free values, bounds and start (GL defaults), with scipy's
-default diff_step and with --diff-step, each stopped after --fd-budget seconds (the best point
-evaluated so far is its result); (6) `calib fit` end to end in a subprocess at --cli-size
+default diff_step and with --diff-step, each run to its own end in the same run (--fd-budget
+only stops a runaway; then the best point evaluated so far is its result); (6) `calib fit` end to end in a subprocess at --cli-size
 (cold, then warm persistent compilation cache in a temporary CALIB_CACHE).
 
     python experiments/bench_fit.py [--quick] [--out docs/bench_fit.json] [--plot docs/bench_fit.png]
@@ -56,7 +57,8 @@ from scipy.optimize import least_squares
 
 import model  # noqa: F401  (float64 support)
 from calib.diagnose import _image_errors
-from calib.fit import _jacobian_jit, _rows_jit, setup, solve
+from calib.aot import compiled
+from calib.fit import _jacobian, rows, setup, solve
 from calib.init import initial_values
 from calib.params import field_of, make_state, select
 from model import loads_scene
@@ -177,13 +179,13 @@ def step_ms(case: Case, problem=None) -> float:
 
 
 def kernel_ms(problem, values, fn=None, n=10) -> float:
-    """ms per call of a compiled residual (`_rows_jit`) or Jacobian (`_jacobian_jit`)."""
-    fn = fn or _jacobian_jit
-    x = jnp.asarray(values, problem.dtype)
-    jax.block_until_ready(fn(problem.config, x, problem.data))
+    """ms per call of the compiled residual (`calib.fit.rows`) or Jacobian (`_jacobian`)."""
+    x, data = jnp.asarray(values, problem.dtype), jax.device_put(problem.data)
+    run = compiled(fn or _jacobian, problem.config, x, data)
+    jax.block_until_ready(run(x, data))
     t = time.perf_counter()
     for _ in range(n):
-        jax.block_until_ready(fn(problem.config, x, problem.data))
+        jax.block_until_ready(run(x, data))
     return 1e3 * (time.perf_counter() - t) / n
 
 
@@ -376,7 +378,8 @@ def main(argv=None) -> int:
     ap.add_argument("--full-max", type=int, default=256, help="largest size with full rows")
     ap.add_argument("--repeat", type=int, default=5, help="runs per timing (median)")
     ap.add_argument("--fd-size", type=int, default=512)
-    ap.add_argument("--fd-budget", type=float, default=240.0, help="seconds per FD run (thesis)")
+    ap.add_argument("--fd-budget", type=float, default=1800.0,
+                    help="seconds after which an FD run is stopped (thesis; spot gets a quarter)")
     ap.add_argument("--diff-step", type=float, default=0.02, help="the tuned FD run's diff_step")
     ap.add_argument("--cli-size", type=int, default=512)
     ap.add_argument("--quick", action="store_true", help="smoke run: tiny sizes and budgets")
@@ -439,9 +442,11 @@ def main(argv=None) -> int:
         jac = interleaved({z: (lambda c=c: kernel_ms(c.problem(), c.start)) for z, c in pair.items()},
                           a.repeat)
         med = {z: statistics.median(v) for z, v in t.items()}
+        least = {z: min(v) for z, v in t.items()}
         per_iteration[name] = {
             "sizes": [small, large], "ms_per_step": med, "ms_per_step_all": t,
-            "ratio": med[large] / med[small],
+            "ratio": med[large] / med[small], "ms_per_step_min": least,
+            "ratio_of_minima": least[large] / least[small],
             "jacobian_ms": {z: statistics.median(v) for z, v in jac.items()},
             "triangles": {z: int(np.asarray(c.problem().views[0].A).shape[0]) for z, c in pair.items()},
             "vertices": {z: len(c.problem().views[0].geometry.eye_positions)
@@ -460,7 +465,7 @@ def main(argv=None) -> int:
         ps = {g: c.problem("float64", reduce, g) for g in (False, True)}
         step = interleaved({g: (lambda p=p, c=c: step_ms(c, p)) for g, p in ps.items()},
                            a.repeat if reduce else 1)
-        res = interleaved({g: (lambda p=p, c=c: kernel_ms(p, c.start, _rows_jit)) for g, p in ps.items()},
+        res = interleaved({g: (lambda p=p, c=c: kernel_ms(p, c.start, rows)) for g, p in ps.items()},
                           a.repeat)
         jac = interleaved({g: (lambda p=p, c=c: kernel_ms(p, c.start)) for g, p in ps.items()}, a.repeat)
         entry = {"size": size, "residual": "reduced" if reduce else "full",

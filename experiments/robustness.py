@@ -41,6 +41,7 @@ import numpy as np
 import tomli_w
 
 import model  # noqa: F401  (float64)
+from calib import aot
 from calib import fit as fit_module
 from calib.fit import setup, solve
 from calib.params import Params, make_state
@@ -131,7 +132,7 @@ def run_starts(problem, starts: np.ndarray) -> dict:
     """Fit from every row of `starts`; values (n, p), costs, status, steps, seconds, and
     how many solves compiled (one at most: every start reuses the compiled solve)."""
     out = {"values": [], "cost": [], "status": [], "steps": [], "seconds": [], "compile_s": 0.0}
-    cached = len(fit_module._COMPILED)      # compiled solves so far
+    cached = aot.count(fit_module._fit_program)      # compiled solves so far
     for s in starts:
         t0 = time.perf_counter()
         r = solve(problem, start=s)
@@ -141,7 +142,7 @@ def run_starts(problem, starts: np.ndarray) -> dict:
         out["cost"].append(r.cost)
         out["status"].append(r.status)
         out["steps"].append(r.steps)
-    out["compiles"] = len(fit_module._COMPILED) - cached
+    out["compiles"] = aot.count(fit_module._fit_program) - cached
     out["values"] = np.array(out["values"])
     out["cost"] = np.array(out["cost"])
     return out

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import tomli_w
 
-from calib import fit
+from calib import aot, fit
 from calib.fit import setup, solve
 from model import loads_scene, prepare, render, to_uint8
 from model.lighting import LightKey, generic_key, lighting_key
@@ -145,9 +145,9 @@ def test_fits_with_other_targets_or_other_values_outside_the_key_reuse_the_compi
     problem = setup(_scene(MIXED, tmp_path), free, targets=[render(_scene(MIXED, tmp_path),
                                                                     dtype=jnp.float64)])
     solve_(problem)
-    n = len(fit._COMPILED)
+    n = aot.count(fit._fit_program)
     other = problem.with_targets([np.clip(t * 0.9 + 0.02, 0, 1) for t in problem.targets])
-    assert solve_(other).compile_s < 0.05 and len(fit._COMPILED) == n
+    assert solve_(other).compile_s < 0.05 and aot.count(fit._fit_program) == n
     moved = copy.deepcopy(MIXED)  # a positional light moved, a fixed material color changed
     moved["lights"][2]["position"] = [-1.0, 2.0, 3.0, 1.0]
     moved["materials"]["shiny"]["ambient"] = [0.3, 0.1, 0.1, 1]
@@ -155,14 +155,14 @@ def test_fits_with_other_targets_or_other_values_outside_the_key_reuse_the_compi
     again = setup(scene, free, targets=[render(scene, dtype=jnp.float64)])
     assert again.views[0].key == problem.views[0].key
     solve_(again)
-    assert len(fit._COMPILED) == n
+    assert aot.count(fit._fit_program) == n
     spot = copy.deepcopy(MIXED)  # the 180° spot becomes a real one: the key changes
     spot["lights"][2]["spot_cutoff"] = 30.0
     scene = _scene(spot, tmp_path)
     changed = setup(scene, free, targets=[render(scene, dtype=jnp.float64)])
     assert changed.views[0].key != problem.views[0].key
     solve_(changed)
-    assert len(fit._COMPILED) == n + 1
+    assert aot.count(fit._fit_program) == n + 1
 
 
 def test_a_generic_fit_gives_the_specialized_fit(tmp_path):

@@ -1,0 +1,114 @@
+"""Compiled programs kept within a process and, with a cache folder, across processes.
+
+    run = compiled(fn, static, *args)      # fn(static, *args), traced and compiled once
+    out = run(*args)                       # any args of the same tree, shapes and dtypes
+
+XLA's persistent compilation cache (`jax_compilation_cache_dir`, set by the command line)
+skips compiling, but JAX still traces and lowers the Python function in every process to find
+the cache entry: for a fit's optimistix solve that is seconds. So the lowered program itself is
+kept too: `jax.export` serializes it to `<cache>/calib-export/<key>.bin`, and a later process
+deserializes it instead of tracing; its compile then comes from XLA's cache.
+
+The key hashes the program's identity: the function's name, `repr(static)`, the argument tree
+(which holds every static field), the leaves' shapes and dtypes, the source of `model/` and
+`calib/`, the versions of the libraries that trace, the backend and the x64 flag. Any change
+to those gives a new key, so a stale program is never run. Without a cache folder (the
+library's default) nothing is written.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from functools import cache
+from importlib import metadata
+from pathlib import Path
+
+import jax
+import numpy as np
+
+_MEMORY: dict = {}
+LIBRARIES = ("jax", "jaxlib", "equinox", "lineax", "optimistix", "numpy")
+
+
+@cache
+def _fingerprint() -> str:
+    """Hash of the code and libraries that decide what a program traces to."""
+    h = hashlib.sha256()
+    root = Path(__file__).resolve().parents[1]
+    for package in ("model", "calib"):
+        for path in sorted((root / package).glob("*.py")):
+            h.update(path.name.encode() + path.read_bytes())
+    for lib in LIBRARIES:
+        h.update(f"{lib}={metadata.version(lib)};".encode())
+    h.update(f"{jax.default_backend()};x64={jax.config.jax_enable_x64}".encode())
+    return h.hexdigest()
+
+
+def _folder() -> Path | None:
+    cache_dir = jax.config.jax_compilation_cache_dir
+    return Path(cache_dir) / "calib-export" if cache_dir else None
+
+
+def _dtype(x) -> np.dtype:
+    return np.dtype(x.dtype) if hasattr(x, "dtype") else np.result_type(x)
+
+
+def _signature(leaves) -> tuple:
+    return tuple((np.shape(x), _dtype(x).name) for x in leaves)
+
+
+def compiled(fn, static, *args, persist: bool = True):
+    """fn(static, *args) compiled for args of this tree, shapes and dtypes; returns a callable
+    taking the same args. `static` must be hashable and have an exact repr (tuples, numbers,
+    strings, frozen dataclasses of those); fn's outputs a tuple or dict of arrays. persist:
+    False for a program that cannot be serialized (one holding a host callback)."""
+    leaves, tree = jax.tree_util.tree_flatten(args)
+    key = (fn.__module__, fn.__qualname__, static, tree, _signature(leaves))
+    if key not in _MEMORY:
+        flat = lambda *xs: fn(static, *jax.tree_util.tree_unflatten(tree, xs))
+        folder = _folder() if persist else None
+        if folder is None:
+            program = jax.jit(flat)
+        else:
+            program = jax.jit(_exported(flat, folder, key, leaves).call)
+        _MEMORY[key] = program.lower(*leaves).compile()
+    exe = _MEMORY[key]
+
+    def run(*args):
+        return exe(*jax.tree_util.tree_leaves(args))
+
+    return run
+
+
+def _exported(flat, folder: Path, key: tuple, leaves):
+    name = hashlib.sha256((_fingerprint() + repr(key)).encode()).hexdigest()[:32]
+    path = folder / f"{name}.bin"
+    if path.exists():
+        try:
+            return jax.export.deserialize(bytearray(path.read_bytes()))
+        except Exception:  # noqa: BLE001  (a damaged or foreign file: export again)
+            pass
+    specs = [jax.ShapeDtypeStruct(np.shape(x), _dtype(x)) for x in leaves]
+    exported = jax.export.export(jax.jit(flat))(*specs)
+    blob = exported.serialize()
+    tmp = None
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+        with os.fdopen(fd, "wb") as f:
+            f.write(blob)
+        os.replace(tmp, path)
+        tmp = None
+    except OSError:
+        pass  # a read-only cache only costs the next process a trace
+    finally:
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
+    return exported
+
+
+def count(fn) -> int:
+    """How many programs of `fn` this process holds (one per static value and shapes)."""
+    return sum(k[:2] == (fn.__module__, fn.__qualname__) for k in _MEMORY)

@@ -1,0 +1,88 @@
+"""Programs kept across processes (calib.aot): the same results, never a stale program."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from calib import aot
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _program(static, x, tree):
+    scale, offset = static
+    return jnp.sin(x) * scale + tree["a"].sum(), {"b": tree["b"] * offset}
+
+
+@pytest.fixture
+def folder(tmp_path, monkeypatch):
+    monkeypatch.setattr(aot, "_MEMORY", {})
+    monkeypatch.setattr(aot, "_folder", lambda: tmp_path)
+    return tmp_path
+
+
+def _args():
+    return jnp.linspace(0.0, 1.0, 7), {"a": jnp.arange(3.0), "b": jnp.ones((2, 2))}
+
+
+def test_a_kept_program_gives_the_traced_programs_result(folder, monkeypatch):
+    x, tree = _args()
+    want = jax.jit(_program, static_argnums=0)((2.0, 3.0), x, tree)
+    first = aot.compiled(_program, (2.0, 3.0), x, tree)(x, tree)
+    assert len(list(folder.glob("*.bin"))) == 1
+    # a new process: nothing in memory, the program comes from the file, not from a trace
+    monkeypatch.setattr(aot, "_MEMORY", {})
+    monkeypatch.setattr(jax.export, "export", lambda *a, **k: pytest.fail("traced again"))
+    again = aot.compiled(_program, (2.0, 3.0), x, tree)(x, tree)
+    for out in (first, again):
+        np.testing.assert_array_equal(out[0], want[0])
+        np.testing.assert_array_equal(out[1]["b"], want[1]["b"])
+
+
+def test_other_static_values_or_shapes_are_other_programs(folder):
+    x, tree = _args()
+    aot.compiled(_program, (2.0, 3.0), x, tree)
+    aot.compiled(_program, (2.0, 3.5), x, tree)
+    aot.compiled(_program, (2.0, 3.0), x[:5], tree)
+    aot.compiled(_program, (2.0, 3.0), x.astype(jnp.float32), tree)
+    assert len(list(folder.glob("*.bin"))) == 4
+    assert aot.count(_program) == 4
+    out = aot.compiled(_program, (2.0, 3.5), x, tree)(x, tree)
+    np.testing.assert_allclose(out[1]["b"], 3.5)
+
+
+def test_a_damaged_file_is_replaced_not_run(folder, monkeypatch):
+    x, tree = _args()
+    aot.compiled(_program, (2.0, 3.0), x, tree)
+    (path,) = folder.glob("*.bin")
+    path.write_bytes(b"not a program")
+    monkeypatch.setattr(aot, "_MEMORY", {})
+    out = aot.compiled(_program, (2.0, 3.0), x, tree)(x, tree)
+    np.testing.assert_allclose(out[1]["b"], 3.0)
+    assert path.read_bytes() != b"not a program"
+
+
+def test_a_second_calib_fit_reuses_the_kept_programs_and_fits_the_same(tmp_path):
+    cache = tmp_path / "cache"
+    reports = []
+    for run in range(2):
+        rep = tmp_path / f"report{run}.json"
+        p = subprocess.run([sys.executable, "-m", "calib.cli", "fit",
+                            str(ROOT / "examples/thesis/fit.toml"), "-o", str(tmp_path / "f.toml"),
+                            "--report", str(rep), "--quiet"], capture_output=True, text=True,
+                           env={**os.environ, "CALIB_CACHE": str(cache)})
+        assert p.returncode == 0, p.stderr
+        reports.append(json.loads(rep.read_text()))
+        if run == 0:
+            kept = sorted(f.name for f in (cache / "calib-export").iterdir())
+            assert kept and all(name.endswith(".bin") for name in kept)
+    assert sorted(f.name for f in (cache / "calib-export").iterdir()) == kept
+    assert reports[0]["parameters"] == reports[1]["parameters"]
+    assert reports[0]["solver"]["steps"] == reports[1]["solver"]["steps"]
