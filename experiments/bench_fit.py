@@ -58,7 +58,8 @@ from scipy.optimize import least_squares
 import model  # noqa: F401  (float64 support)
 from calib.diagnose import _image_errors
 from calib.aot import compiled
-from calib.fit import _jacobian, rows, setup, solve
+from calib.fit import _jacobian, setup, solve
+from calib.fit import rows as residual_rows
 from calib.init import initial_values
 from calib.params import field_of, make_state, select
 from model import loads_scene
@@ -465,7 +466,7 @@ def main(argv=None) -> int:
         ps = {g: c.problem("float64", reduce, g) for g in (False, True)}
         step = interleaved({g: (lambda p=p, c=c: step_ms(c, p)) for g, p in ps.items()},
                            a.repeat if reduce else 1)
-        res = interleaved({g: (lambda p=p, c=c: kernel_ms(p, c.start, rows)) for g, p in ps.items()},
+        res = interleaved({g: (lambda p=p, c=c: kernel_ms(p, c.start, residual_rows)) for g, p in ps.items()},
                           a.repeat)
         jac = interleaved({g: (lambda p=p, c=c: kernel_ms(p, c.start)) for g, p in ps.items()}, a.repeat)
         entry = {"size": size, "residual": "reduced" if reduce else "full",
