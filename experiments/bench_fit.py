@@ -325,6 +325,57 @@ def comparison(cli: dict, fd: list) -> list:
     return out
 
 
+# ----------------------------------------------------------------------------- the tables
+def tables(result: dict) -> str:
+    """The docs' Markdown tables from a result: every solver, dtype and residual at the
+    smallest size; the sizes; per-step time; `calib fit` against the finite differences."""
+    def fit_line(r, size=False):
+        star = " *" if "max_steps" in r["status"] else ""
+        return ("| " + " | ".join([r["scene"]] + ([f"{r['size']}²"] if size else []) + [
+            r["solver"], r["dtype"], r["residual"], str(r["rows"]), f"{r['compile_s']:.1f}",
+            f"{r['run_s']:.2f}", f"{r['steps']}{star}", f"{r['max_error']:.3f}",
+            f"{r['max_error_shininess_relative']:.3f}", f"{r['rmse_255']:.2f}",
+            f"{r['delta_e_mean']:.3f}"]) + " |")
+
+    cols = ("solver | dtype | residual | rows | compile s | run s | steps | largest error | "
+            "(shininess relative) | RMSE /255 | ΔE00 |")
+    seen, rows = set(), []
+    for r in result["rows"]:  # each (scene, size, solver, dtype, residual) once, specialized
+        k = (r["scene"], r["size"], r["solver"], r["dtype"], r["residual"])
+        if r["key"] == "specialized" and k not in seen:
+            seen.add(k)
+            rows.append(r)
+    small = min(r["size"] for r in rows)
+    grid = [r for r in rows if r["size"] == small]
+    sized = [r for r in rows if r["size"] > small]
+    out = ["| scene | " + cols, "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    out += [fit_line(r) for r in grid] + [""]
+    out += ["| scene | size | " + cols, "|---|---:|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    out += [fit_line(r, True) for r in sized] + [""]
+    out += ["| scene | size | ms/step (median) | ms/step (min) | Jacobian ms | triangles | "
+            "vertices | fragments |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for name, e in result["per_iteration"].items():
+        for z in e["sizes"]:
+            z_ = str(z)
+            get = lambda d: d.get(z_, d.get(z))
+            out.append(f"| {name} | {z}² | {get(e['ms_per_step']):.2f} | "
+                       f"{get(e.get('ms_per_step_min', e['ms_per_step'])):.2f} | "
+                       f"{get(e['jacobian_ms']):.2f} | {get(e['triangles'])} | "
+                       f"{get(e['vertices'])} | {get(e['fragments'])} |")
+    out += ["", "| run | wall s | renders | largest error | (shininess relative) | status |",
+            "|---|---:|---:|---:|---:|---|"]
+    for run in result["cli"]["runs"]:
+        out.append(f"| `calib fit`, {run['run']} | {run['wall_s']:.1f} | — | "
+                   f"{run['max_error']:.3f} | {run['max_error_shininess_relative']:.3f} | "
+                   f"{run['status']}, {run['steps']} steps (solve compile {run['compile_s']:.1f} s, "
+                   f"run {run['solve_run_s']:.2f} s) |")
+    for f in (f for f in result["fd"] if f["scene"] == "thesis"):
+        step = "scipy's default step" if f["diff_step"] is None else f"`diff_step={f['diff_step']}`"
+        out.append(f"| FD, {step} | {f['wall_s']:.1f} | {f['renders']} | {f['max_error']:.3f} | "
+                   f"{f['max_error_shininess_relative']:.3f} | {f['status']} |")
+    return "\n".join(out)
+
+
 # ----------------------------------------------------------------------------- the plot
 def plot(result: dict, path: Path) -> None:
     import matplotlib
@@ -384,6 +435,7 @@ def main(argv=None) -> int:
     ap.add_argument("--diff-step", type=float, default=0.02, help="the tuned FD run's diff_step")
     ap.add_argument("--cli-size", type=int, default=512)
     ap.add_argument("--quick", action="store_true", help="smoke run: tiny sizes and budgets")
+    ap.add_argument("--tables", action="store_true", help="print the docs' tables from --out")
     ap.add_argument("--fd-only", action="store_true",
                     help="only the thesis FD run with --diff-step at --fd-size for --fd-budget "
                          "seconds (inf: to its end), added to --out as 'fd_long'")
@@ -398,6 +450,9 @@ def main(argv=None) -> int:
         a.out, a.plot = a.out or tmp / "bench_fit.json", a.plot or tmp / "bench_fit.png"
     a.out, a.plot = a.out or ROOT / "docs/bench_fit.json", a.plot or ROOT / "docs/bench_fit.png"
     t_start, load0 = time.perf_counter(), os.getloadavg()
+    if a.tables:
+        print(tables(json.loads(a.out.read_text())))
+        return 0
     if a.fd_only:
         result = json.loads(a.out.read_text())
         c = make_case("thesis", a.fd_size)
