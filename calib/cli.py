@@ -84,6 +84,7 @@ def cmd_fit(args) -> int:
     from .fit import FitWarning, setup, solve
     from .init import initial_values
     from .io import atomic_write
+    from .outliers import MAX_FRACTION, find, refit
     from .report import fitted_scene_text, report, write_report
 
     scene = load_scene(args.scene)
@@ -111,10 +112,22 @@ def cmd_fit(args) -> int:
                    progress=(lambda c: (bar.update(1), bar.set_postfix(cost=f"{c:.4g}")))
                    if show else None)
     bar.close()
+    outliers = None
+    if result.success and not args.keep_outliers:
+        outliers = find(result)
+        first, result = result, refit(result, outliers, start, max_steps=args.max_steps)
+        if result is not first:
+            result.steps += first.steps
+            result.compile_s += first.compile_s
+            result.run_s += first.run_s
     diag = diagnose(result)
     target_files = [v.target for v in scene.views if v.target is not None] if targets is None \
         else targets
     rep = report(result, diag, args.scene, target_files)
+    if outliers is not None:
+        rep["outliers"] = {"pixels": outliers.pixels, "fraction": outliers.fraction,
+                           "threshold_255": 255 * outliers.threshold,
+                           "excluded": outliers.excluded}
     if args.report:
         write_report(args.report, rep)
     if args.residual_image or args.convergence_plot:
@@ -131,6 +144,13 @@ def cmd_fit(args) -> int:
     print(f"image: RMSE {errs['rmse_255']:.2f}/255, ΔE00 mean {errs['delta_e_mean']:.2f} "
           f"(95th pct {errs['delta_e_p95']:.2f}), SSIM {errs['ssim']:.4f}, saturated "
           f"{errs['saturated_target']:.1%} of target channels")
+    if outliers is not None and outliers.pixels:
+        what = (f"left out {outliers.pixels} pixels" if outliers.excluded else
+                f"kept {outliers.pixels} pixels (more than {MAX_FRACTION:.0%}: the scene, not "
+                "some pixels, differs from the target)")
+        print(f"outliers: {what} that the fit cannot explain (error > "
+              f"{255 * outliers.threshold:.1f}/255, {outliers.fraction:.2%} of the counted "
+              "pixels); --residual-image shows where, --keep-outliers keeps them")
     for combo in rep["unidentified"]:
         terms = " ".join(f"{c:+.2f}·{n}" for n, c in combo["combination"])
         print(f"not identifiable (the images cannot tell apart): {terms}")
@@ -177,6 +197,8 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("--prior-weight", type=float, default=1e-2)
     f.add_argument("--no-init", action="store_true",
                    help="start from the scene's values as they are (no shininess scan)")
+    f.add_argument("--keep-outliers", action="store_true",
+                   help="no refit without the pixels the fit cannot explain (calib.outliers)")
     f.add_argument("--residual-image", type=Path, help="PNG of target, fit and residual")
     f.add_argument("--convergence-plot", type=Path, help="PNG of the cost per evaluation")
     f.add_argument("--quiet", action="store_true", help="no progress display")

@@ -85,6 +85,12 @@ def _image(_, view, state) -> jax.Array:
     return image(view.geometry, view_lighting(view, state), view.key, jnp.float64)
 
 
+def fitted_image(problem, state, i: int) -> np.ndarray:
+    """(H, W, 3) float64 image of `state` in view i of `problem` (unrounded)."""
+    view = problem.views[i]
+    return np.asarray(compiled(_image, None, view, state)(view, state))
+
+
 def _delta_e(_, pred, target) -> jax.Array:
     return delta_e_2000_srgb(pred, target)
 
@@ -94,8 +100,7 @@ def _image_errors(problem, result, i: int) -> dict:
 
     view = problem.views[i]
     state = result.state
-    pred = np.asarray(compiled(_image, None, view, state)(view, state))
-    pred8 = to_uint8(pred) / 255.0
+    pred8 = to_uint8(fitted_image(problem, state, i)) / 255.0
     target, counted = problem.targets[i], problem.counted[i]
     diff = (pred8 - target)[counted] * 255
     pair = (pred8[counted], target[counted])

@@ -162,13 +162,16 @@ class Problem:
         """What the reduction leaves out of Σ r² (0 for the full residual)."""
         return sum(float(v.const) for v in self.views) if self.reduce else 0.0
 
-    def with_targets(self, targets) -> "Problem":
-        """The same fit on other target images (per view, (H, W, 3)): only data changes, so a
-        compiled solve is reused."""
-        views = tuple(prepare_view(v.geometry, v.eye, v.center, v.key, np.asarray(t), c, v.weight)
-                      for v, t, c in zip(self.views, targets, self.counted))
-        return Problem(self.scene, self.params, views, tuple(map(np.asarray, targets)),
-                       self.counted, self.loss, self.reduce, self.dtype, self.prior)
+    def with_targets(self, targets=None, counted=None) -> "Problem":
+        """The same fit on other target images (per view, (H, W, 3)) or counting other pixels
+        (per view, (H, W) bool): only data changes, so a compiled solve is reused (unless a
+        triangle loses its last counted pixel, which shortens the reduced residual)."""
+        targets = tuple(map(np.asarray, targets)) if targets is not None else self.targets
+        counted = tuple(map(np.asarray, counted)) if counted is not None else self.counted
+        views = tuple(prepare_view(v.geometry, v.eye, v.center, v.key, t, c, v.weight)
+                      for v, t, c in zip(self.views, targets, counted))
+        return Problem(self.scene, self.params, views, targets, counted, self.loss, self.reduce,
+                       self.dtype, self.prior)
 
 
 def _generic(params: Params, state: State) -> frozenset:

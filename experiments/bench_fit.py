@@ -298,7 +298,7 @@ def cli_runs(size: int) -> dict:
                         "compile_s": rep["seconds"]["compile"], "solve_run_s": rep["seconds"]["run"],
                         "rmse_255": rep["image_errors"]["rmse_255"],
                         "delta_e_mean": rep["image_errors"]["delta_e_mean"],
-                        **errors(values)})
+                        "outliers": rep.get("outliers"), **errors(values)})
             print(f"  calib fit {size}² {out[-1]['run']}: {wall:.1f} s (solve compile "
                   f"{out[-1]['compile_s']:.1f}, run {out[-1]['solve_run_s']:.2f}), err "
                   f"{out[-1]['max_error']:.4f}, rc {proc.returncode}", flush=True)

@@ -1,0 +1,97 @@
+"""Pixels no lighting explains (calib.outliers): found, left out, and the fit as if they were
+never there."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tomli_w
+
+from calib import outliers
+from calib.fit import setup, solve
+from calib.init import initial_values
+from calib.io import write_png
+from calib.params import Params, make_state
+from model import loads_scene, render, to_uint8
+from tests.test_fit import ALL, SPOT, defaults
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def spot(tmp_path_factory):
+    """The spot scene's 8-bit target, and a copy with 40 pixels on the spheres painted over."""
+    tmp = tmp_path_factory.mktemp("spot")
+    truth = loads_scene(tomli_w.dumps(SPOT), tmp)
+    clean = to_uint8(render(truth)) / 255.0
+    on = np.argwhere(clean.max(-1) > 0.2)
+    rng = np.random.default_rng(3)
+    painted = clean.copy()
+    spots = on[rng.choice(len(on), 40, replace=False)]
+    painted[spots[:, 0], spots[:, 1]] = rng.choice([0.0, 1.0], size=(40, 3))
+    bad = np.zeros(clean.shape[:2], bool)
+    bad[spots[:, 0], spots[:, 1]] = np.abs(painted - clean)[spots[:, 0], spots[:, 1]].max(-1) > 0.05
+    return truth, clean, painted, bad, tmp
+
+
+def _fit(truth, target):
+    problem = setup(defaults(truth), ALL, targets=[target])
+    start = initial_values(problem)
+    return solve(problem, start=start), start
+
+
+def test_painted_pixels_are_found_and_the_refit_is_the_clean_fit(spot):
+    truth, clean, painted, bad, _ = spot
+    true = Params(make_state(truth), setup(truth, ALL, targets=[clean]).params.groups).start_values()
+    clean_fit, _ = _fit(truth, clean)
+    dirty_fit, start = _fit(truth, painted)
+    found = outliers.find(dirty_fit)
+    assert found.excluded and found.threshold == pytest.approx(outliers.FLOOR)
+    # every painted pixel that differs is found, and few others (where the pulled fit misses)
+    assert np.all(found.masks[0][bad])
+    assert found.pixels - bad.sum() <= 0.25 * bad.sum()
+    assert outliers.find(clean_fit).pixels == 0
+    refit = outliers.refit(dirty_fit, found, start)
+    assert refit.success
+    err = lambda r: np.abs(r.values - true).max()
+    assert err(dirty_fit) > 3 * err(clean_fit)          # the painted pixels do pull the fit
+    assert err(refit) <= 2 * err(clean_fit) + 1e-3       # and without them it is clean again
+    assert refit.problem.n_values == dirty_fit.problem.n_values - 3 * found.pixels
+
+
+def test_a_clean_fit_leaves_nothing_out_and_a_wrong_scene_keeps_its_pixels(spot):
+    truth, clean, *_ = spot
+    fit, start = _fit(truth, clean)
+    none = outliers.find(fit)
+    assert none.pixels == 0 and not none.excluded and outliers.refit(fit, none, start) is fit
+    # a target from another scene: far more than MAX_FRACTION of the pixels miss; keep them all
+    wrong = clean[:, ::-1]
+    problem = setup(defaults(truth), ALL, targets=[wrong])
+    mismatch = outliers.find(solve(problem, start=initial_values(problem)))
+    assert mismatch.fraction > outliers.MAX_FRACTION and not mismatch.excluded
+
+
+def test_calib_fit_reports_and_leaves_out_the_painted_pixels(spot):
+    truth, _, painted, bad, tmp = spot
+    write_png(tmp / "painted.png", np.rint(painted * 255).astype(np.uint8))
+    doc = json.loads(json.dumps(SPOT))
+    doc["materials"] = {m: {} for m in doc["materials"]}
+    (tmp / "fit.toml").write_text(tomli_w.dumps(doc))
+    reports = {}
+    for flag in ((), ("--keep-outliers",)):
+        rep = tmp / f"report{len(flag)}.json"
+        p = subprocess.run([sys.executable, "-m", "calib.cli", "fit", str(tmp / "fit.toml"),
+                            "--target", str(tmp / "painted.png"), "-o", str(tmp / "f.toml"),
+                            "--report", str(rep), "--quiet", *flag], capture_output=True,
+                           text=True, cwd=ROOT)
+        assert p.returncode == 0, p.stderr
+        reports[flag] = (json.loads(rep.read_text()), p.stdout)
+    rep, out = reports[()]
+    assert rep["outliers"]["excluded"] and rep["outliers"]["pixels"] >= bad.sum()
+    assert f"left out {rep['outliers']['pixels']} pixels" in out
+    kept, _ = reports[("--keep-outliers",)]
+    assert "outliers" not in kept
+    assert rep["image_errors"]["rmse_255"] < kept["image_errors"]["rmse_255"]
