@@ -145,7 +145,8 @@ class Problem:
     def data(self):
         """The arrays of the fit, passed to compiled code as arguments (not constants)."""
         prior = None if self.prior is None else tuple(jnp.asarray(a, self.dtype) for a in self.prior)
-        return self.views, self.params.base, prior
+        views = tuple(v.reduced() for v in self.views) if self.reduce else self.views
+        return views, self.params.base, prior
 
     def residual(self, values) -> jax.Array:
         """The residual vector at physical `values` (for diagnostics outside the solver)."""
@@ -164,11 +165,12 @@ class Problem:
 
     def with_targets(self, targets=None, counted=None) -> "Problem":
         """The same fit on other target images (per view, (H, W, 3)) or counting other pixels
-        (per view, (H, W) bool): only data changes, so a compiled solve is reused (unless a
-        triangle loses its last counted pixel, which shortens the reduced residual)."""
+        (per view, (H, W) bool): only data changes, so a compiled solve is reused (the
+        reduced residual keeps its triangles; a full one changes length with the pixels)."""
         targets = tuple(map(np.asarray, targets)) if targets is not None else self.targets
         counted = tuple(map(np.asarray, counted)) if counted is not None else self.counted
-        views = tuple(prepare_view(v.geometry, v.eye, v.center, v.key, t, c, v.weight)
+        views = tuple(prepare_view(v.geometry, v.eye, v.center, v.key, t, c, v.weight,
+                                   np.unique(v.geometry.frags.tri[v.sel]) if self.reduce else None)
                       for v, t, c in zip(self.views, targets, counted))
         return Problem(self.scene, self.params, views, targets, counted, self.loss, self.reduce,
                        self.dtype, self.prior)

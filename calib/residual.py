@@ -40,7 +40,10 @@ class ViewData(eqx.Module):
     reduced: A (K, 3, 3) [row, corner], d (K, 3, 3) [row, channel], corner (K, 3) vertex ids,
     front (K,) bool — or for flat shading A (K, 1, 1) = √W, corner (K, 1) provoking vertex;
     const: the cost of counted pixels the reduced rows leave out (uncovered ones included);
-    n_values: counted pixel channels (the number of observations)."""
+    n_values: counted pixel channels (the number of observations).
+
+    `reduced()` leaves out the per-fragment arrays, which the reduced rows do not read, so a
+    mask that drops pixels changes no shape of what the compiled solve receives."""
 
     geometry: ViewGeometry
     eye: tuple = eqx.field(static=True)
@@ -54,14 +57,21 @@ class ViewData(eqx.Module):
     corner: np.ndarray
     front: np.ndarray
     const: float
-    n_values: int = eqx.field(static=True)
+    n_values: int
     weight: float = eqx.field(static=True, default=1.0)
+
+    def reduced(self) -> "ViewData":
+        return eqx.tree_at(lambda v: (v.sel, v.target, v.sqrt_w), self, (None, None, None),
+                           is_leaf=lambda x: x is None)
 
 
 def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: np.ndarray,
-                 mask: np.ndarray | None, weight: float = 1.0) -> ViewData:
+                 mask: np.ndarray | None, weight: float = 1.0,
+                 slots: np.ndarray | None = None) -> ViewData:
     """Sufficient statistics of `target` (H, W, 3) over the counted pixels of one view seen
-    from `eye` looking at `center` (where the rig's lights go)."""
+    from `eye` looking at `center` (where the rig's lights go). slots: the triangles to keep
+    rows for (sorted ids, e.g. an earlier mask's), so that a mask that only drops pixels keeps
+    the reduced residual's shape; a triangle left with no counted pixel gets zero rows."""
     frags = geometry.frags
     H, W = frags.height, frags.width
     counted = np.ones((H, W), bool) if mask is None else np.asarray(mask, bool)
@@ -75,14 +85,18 @@ def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: 
     uncovered = flat_counted & ~covered
     const = weight * float(np.sum((target.reshape(-1, 3)[uncovered] - bg) ** 2))
     tri = frags.tri[sel]
-    slots, inv = np.unique(tri, return_inverse=True)
+    if slots is None or not np.isin(tri, slots).all():
+        slots = np.unique(tri)
+    inv = np.searchsorted(slots, tri)
     K = len(slots)
+    first = _first_index(frags.tri, slots)
     if geometry.flat_vertex is not None:
         Wt = np.bincount(inv, w, K)
-        ybar = np.stack([np.bincount(inv, w * y[:, c], K) for c in range(3)], 1) / Wt[:, None]
+        ybar = np.stack([np.bincount(inv, w * y[:, c], K) for c in range(3)], 1) \
+            / np.where(Wt > 0, Wt, 1.0)[:, None]
         A = np.sqrt(Wt)[:, None, None]
         d = (np.sqrt(Wt)[:, None] * ybar)[:, None, :]
-        corner = geometry.flat_vertex[_first_index(tri, slots, sel)][:, None]
+        corner = geometry.flat_vertex[first][:, None]
     else:
         beta = frags.bary[sel]
         G = np.zeros((K, 3, 3))
@@ -95,18 +109,18 @@ def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: 
         inv_root = np.where(keep, 1.0 / np.where(keep, root, 1.0), 0.0)
         A = root[:, :, None] * np.transpose(Q, (0, 2, 1))
         d = inv_root[:, :, None] * np.einsum("kji,kjc->kic", Q, b)
-        corner = frags.vertex[_first_index(tri, slots, sel)]
+        corner = frags.vertex[first]
     const += float(np.sum(w[:, None] * y ** 2) - np.sum(d ** 2))
     front = frags.front[slots]
     return ViewData(geometry, tuple(eye), tuple(center), key, sel, y, np.sqrt(w),
                     A, d, corner, front, const, int(counted.sum()) * 3, float(weight))
 
 
-def _first_index(tri_sel: np.ndarray, slots: np.ndarray, sel: np.ndarray) -> np.ndarray:
-    """Fragment index of the first counted fragment of each triangle slot."""
-    order = np.argsort(tri_sel, kind="stable")
-    pos = np.searchsorted(tri_sel[order], slots)
-    return sel[order[pos]]
+def _first_index(tri: np.ndarray, slots: np.ndarray) -> np.ndarray:
+    """Index of the first fragment of each triangle in `slots` (any of its fragments names
+    the same vertices)."""
+    order = np.argsort(tri, kind="stable")
+    return order[np.searchsorted(tri[order], slots)]
 
 
 def view_lighting(view: ViewData, state) -> Lighting:

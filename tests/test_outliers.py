@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import tomli_w
 
-from calib import outliers
+from calib import aot, fit, outliers
 from calib.fit import setup, solve
 from calib.init import initial_values
 from calib.io import write_png
@@ -54,8 +54,12 @@ def test_painted_pixels_are_found_and_the_refit_is_the_clean_fit(spot):
     assert np.all(found.masks[0][bad])
     assert found.pixels - bad.sum() <= 0.25 * bad.sum()
     assert outliers.find(clean_fit).pixels == 0
+    programs = aot.count(fit._fit_program)
     refit = outliers.refit(dirty_fit, found, start)
     assert refit.success
+    assert aot.count(fit._fit_program) == programs      # the reduced residual kept its shape
+    fresh = setup(defaults(truth), ALL, targets=[painted], masks=[~found.masks[0]])
+    np.testing.assert_allclose(refit.values, solve(fresh, start=start).values, atol=1e-6)
     err = lambda r: np.abs(r.values - true).max()
     assert err(dirty_fit) > 3 * err(clean_fit)          # the painted pixels do pull the fit
     assert err(refit) <= 2 * err(clean_fit) + 1e-3       # and without them it is clean again
