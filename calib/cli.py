@@ -108,18 +108,19 @@ def cmd_fit(args) -> int:
     # a progress callback is a host callback in the compiled solve, which then cannot come
     # from the cache: pass one only when a bar shows or the convergence plot needs the costs
     show = not bar.disable or args.convergence_plot
-    result = solve(problem, args.solver, args.max_steps, start=start,
-                   progress=(lambda c: (bar.update(1), bar.set_postfix(cost=f"{c:.4g}")))
-                   if show else None)
-    bar.close()
+    progress = (lambda c: (bar.update(1), bar.set_postfix(cost=f"{c:.4g}"))) if show else None
+    result = solve(problem, args.solver, args.max_steps, start=start, progress=progress)
     outliers = None
     if result.success and not args.keep_outliers:
         outliers = find(result)
-        first, result = result, refit(result, outliers, start, max_steps=args.max_steps)
-        if result is not first:
+        first, result = result, refit(result, outliers, start, max_steps=args.max_steps,
+                                      progress=progress)
+        if result is not first:  # one fit in two solves: steps, seconds and costs of both
             result.steps += first.steps
             result.compile_s += first.compile_s
             result.run_s += first.run_s
+            result.history = first.history + result.history
+    bar.close()
     diag = diagnose(result)
     target_files = [v.target for v in scene.views if v.target is not None] if targets is None \
         else targets

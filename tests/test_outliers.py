@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import imageio.v3 as iio
 import numpy as np
 import pytest
 import tomli_w
@@ -85,7 +86,7 @@ def test_calib_fit_reports_and_leaves_out_the_painted_pixels(spot):
     doc["materials"] = {m: {} for m in doc["materials"]}
     (tmp / "fit.toml").write_text(tomli_w.dumps(doc))
     reports = {}
-    for flag in ((), ("--keep-outliers",)):
+    for flag in (("--convergence-plot", str(tmp / "conv.png")), ("--keep-outliers",)):
         rep = tmp / f"report{len(flag)}.json"
         p = subprocess.run([sys.executable, "-m", "calib.cli", "fit", str(tmp / "fit.toml"),
                             "--target", str(tmp / "painted.png"), "-o", str(tmp / "f.toml"),
@@ -93,9 +94,10 @@ def test_calib_fit_reports_and_leaves_out_the_painted_pixels(spot):
                            text=True, cwd=ROOT)
         assert p.returncode == 0, p.stderr
         reports[flag] = (json.loads(rep.read_text()), p.stdout)
-    rep, out = reports[()]
+    rep, out = reports[("--convergence-plot", str(tmp / "conv.png"))]
     assert rep["outliers"]["excluded"] and rep["outliers"]["pixels"] >= bad.sum()
     assert f"left out {rep['outliers']['pixels']} pixels" in out
+    assert iio.imread(tmp / "conv.png").ndim == 3        # the refit with a progress callback
     kept, _ = reports[("--keep-outliers",)]
     assert "outliers" not in kept
     assert rep["image_errors"]["rmse_255"] < kept["image_errors"]["rmse_255"]
