@@ -113,13 +113,7 @@ def cmd_fit(args) -> int:
     outliers = None
     if result.success and not args.keep_outliers:
         outliers = find(result)
-        first, result = result, refit(result, outliers, start, max_steps=args.max_steps,
-                                      progress=progress)
-        if result is not first:  # one fit in two solves: steps, seconds and costs of both
-            result.steps += first.steps
-            result.compile_s += first.compile_s
-            result.run_s += first.run_s
-            result.history = first.history + result.history
+        result = refit(result, outliers, start, max_steps=args.max_steps, progress=progress)
     bar.close()
     diag = diagnose(result)
     target_files = [v.target for v in scene.views if v.target is not None] if targets is None \

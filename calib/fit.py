@@ -114,8 +114,8 @@ def _jacobian(config: Config, values: jax.Array, data) -> jax.Array:
 
 def jacobian(problem: "Problem", values) -> np.ndarray:
     """(rows, n) Jacobian of the residual with respect to the physical values."""
-    x = jnp.asarray(values, problem.dtype)
-    return np.asarray(compiled(_jacobian, problem.config, x, problem.data)(x, problem.data))
+    x, data = jnp.asarray(values, problem.dtype), problem.data
+    return np.asarray(compiled(_jacobian, problem.config, x, data)(x, data))
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,8 +150,8 @@ class Problem:
 
     def residual(self, values) -> jax.Array:
         """The residual vector at physical `values` (for diagnostics outside the solver)."""
-        x = jnp.asarray(values, self.dtype)
-        return compiled(rows, self.config, x, self.data)(x, self.data)
+        x, data = jnp.asarray(values, self.dtype), self.data
+        return compiled(rows, self.config, x, data)(x, data)
 
     def cost(self, values) -> float:
         """Σ r² of the full quadratic cost (reduction constants added back)."""

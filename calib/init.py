@@ -92,13 +92,14 @@ def initial_values(problem, seed: int = 0) -> np.ndarray:
 
     views, row_face, usable = _sample_views(problem, np.random.default_rng(seed))
     # the fit's own residual and Jacobian programs, on the per-pixel rows of the sample
-    scan = Problem(problem.scene, params, jax.device_put(views), problem.targets, problem.counted, "rgb", False,
-                   problem.dtype)
-    plan = []
+    scan = Problem(problem.scene, params, jax.device_put(views), problem.targets,
+                   problem.counted, "rgb", False, problem.dtype)
+    plan = []  # per shininess group: its face's rows (all, and unsaturated) and color columns
     for i in shin:
-        rows = np.flatnonzero(np.isin(row_face, list(faces(i))) & usable)
+        mine = np.isin(row_face, list(faces(i)))
         cols = [comps(c) for c in colors if faces(c) & faces(i)]
-        plan.append((i, rows, np.concatenate(cols) if cols else np.zeros(0, int)))
+        plan.append((i, mine, np.flatnonzero(mine & usable),
+                     np.concatenate(cols) if cols else np.zeros(0, int)))
     best = {i: (np.inf, None, None) for i in shin}
     for s in GRID:
         v0 = start.copy()
@@ -109,20 +110,19 @@ def initial_values(problem, seed: int = 0) -> np.ndarray:
         r0 = np.asarray(scan.residual(v0))
         J = jacobian(scan, v0)
         candidate, fits = v0.copy(), {}
-        for i, rows, cols in plan:
+        for i, _, rows, cols in plan:
             if len(rows) and len(cols):
                 Jr = J[np.ix_(rows, cols)]
                 fits[i] = _bounded_lstsq(Jr, Jr @ v0[cols] - r0[rows])
                 candidate[cols] = fits[i]
         # judge each material's candidate by the real (clamped) cost over all its pixels
         r = np.asarray(scan.residual(candidate))
-        for i, rows, cols in plan:
-            mine = np.isin(row_face, list(faces(i)))
+        for i, mine, _, _ in plan:
             cost = float(np.sum(r[mine] ** 2))
             if mine.any() and cost < best[i][0]:
                 best[i] = (cost, s, fits.get(i))
     out = start.copy()
-    for i, rows, cols in plan:
+    for i, _, _, cols in plan:
         cost, s, x = best[i]
         if s is None:
             continue

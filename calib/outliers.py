@@ -8,15 +8,15 @@ the cost at the true values, and they pull the values the images fix only weakly
 
 `find` marks them from the fitted image: counted pixels whose largest channel error exceeds
 max(K · s, FLOOR), with s = 1.4826 × the median of that error over the counted pixels (a
-scale of the noise that the outliers themselves do not inflate). On a noise-free 8-bit target s is the
-quantization's and FLOOR (3/255) decides. `refit` fits again from the fit without them; when
-more than MAX_FRACTION of the pixels would go, the model rather than some pixels is wrong, and
-nothing is left out.
+scale of the noise that the outliers themselves do not inflate). On a noise-free 8-bit target
+s is the quantization's and FLOOR (3/255) decides. `refit` fits again without them, from the
+first fit's start; when more than MAX_FRACTION of the pixels would go, the model rather than
+some pixels is wrong, and nothing is left out.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -57,11 +57,15 @@ def refit(result, outliers: Outliers, start=None, **solve_args):
     """`result`'s fit again without the outlier pixels (or `result` itself when nothing is to
     be left out), from `start`: give the first fit's start. Restarted at its own optimum, a
     weakly determined fit can creep along the valley for hundreds of steps; from the same start
-    it reuses the compiled solve and takes about as many steps as the first fit. solve_args:
-    as for `calib.fit.solve`."""
+    it reuses the compiled solve and takes about as many steps as the first fit. The result
+    counts both solves: their steps, seconds and cost histories. solve_args: as for
+    `calib.fit.solve`."""
     if not outliers.excluded:
         return result
     problem = result.problem
     counted = [c & ~m for c, m in zip(problem.counted, outliers.masks)]
-    return solve(problem.with_targets(counted=counted), result.solver, start=start,
-                 **solve_args)
+    again = solve(problem.with_targets(counted=counted), result.solver, start=start,
+                  **solve_args)
+    return replace(again, steps=result.steps + again.steps,
+                   compile_s=result.compile_s + again.compile_s,
+                   run_s=result.run_s + again.run_s, history=result.history + again.history)

@@ -42,8 +42,9 @@ class ViewData(eqx.Module):
     const: the cost of counted pixels the reduced rows leave out (uncovered ones included);
     n_values: counted pixel channels (the number of observations).
 
-    `reduced()` leaves out the per-fragment arrays, which the reduced rows do not read, so a
-    mask that drops pixels changes no shape of what the compiled solve receives."""
+    `reduced()` leaves out the per-fragment arrays (the counted ones and the geometry's
+    fragments), which the reduced rows do not read: the reduced solve receives only what
+    scales with the visible mesh, and a mask that drops pixels changes none of its shapes."""
 
     geometry: ViewGeometry
     eye: tuple = eqx.field(static=True)
@@ -61,7 +62,8 @@ class ViewData(eqx.Module):
     weight: float = eqx.field(static=True, default=1.0)
 
     def reduced(self) -> "ViewData":
-        return eqx.tree_at(lambda v: (v.sel, v.target, v.sqrt_w), self, (None, None, None),
+        return eqx.tree_at(lambda v: (v.sel, v.target, v.sqrt_w, v.geometry.frags,
+                                      v.geometry.flat_vertex), self, (None,) * 5,
                            is_leaf=lambda x: x is None)
 
 

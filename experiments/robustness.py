@@ -28,7 +28,6 @@ with `best` the lowest cost of all runs. The cases:
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 import time
@@ -45,34 +44,11 @@ from calib import aot
 from calib import fit as fit_module
 from calib.fit import setup, solve
 from calib.params import Params, make_state
-from model import Material, loads_scene, render, to_uint8
-from model.state import Lighting
+from model import loads_scene, render, to_uint8
+from tests.test_fit import ALL, SPOT, defaults  # the fitting tests' scene and helpers
 
 COST_RTOL = 1e-6
 VALUE_TOL = 1e-3
-MATERIAL_FIELDS = ("ambient", "diffuse", "specular", "shininess")
-
-SPOT = {  # two spheres, a spot light and an attenuated positional light (as tests/test_fit.py)
-    "viewport": {"width": 160, "height": 120},
-    "camera": {"fovy": 40.0, "near": 1.0, "far": 50.0, "eye": [2.5, 1.8, 4.0],
-               "center": [0, 0, 0]},
-    "light_model": {"ambient": [0.1, 0.1, 0.1, 1], "local_viewer": True},
-    "materials": {
-        "warm": {"ambient": [0.25, 0.15, 0.1, 1], "diffuse": [0.7, 0.45, 0.3, 1],
-                 "specular": [0.5, 0.5, 0.4, 1], "shininess": 24.0},
-        "cool": {"ambient": [0.1, 0.15, 0.25, 1], "diffuse": [0.25, 0.45, 0.75, 1],
-                 "specular": [0.3, 0.3, 0.3, 1], "shininess": 8.0}},
-    "lights": [
-        {"position": [0.0, 3.0, 2.0, 1.0], "frame": "world", "spot_direction": [0, -1.5, -1],
-         "spot_cutoff": 35.0, "spot_exponent": 6.0, "diffuse": [1, 0.9, 0.8, 1],
-         "specular": [1, 1, 1, 1], "linear_attenuation": 0.1, "quadratic_attenuation": 0.05},
-        {"position": [-2, 1, 2, 1], "frame": "world", "constant_attenuation": 0.5,
-         "linear_attenuation": 0.2, "diffuse": [0.5, 0.5, 0.6, 1], "specular": [0.6, 0.6, 0.6, 1]}],
-    "objects": [{"mesh": "sphere", "material": "warm",
-                 "params": {"radius": 1.0, "segments": 48, "rings": 24}},
-                {"mesh": "sphere", "material": "cool",
-                 "params": {"radius": 0.7, "segments": 40, "rings": 20},
-                 "translate": [1.5, -0.3, 0.5]}]}
 
 HIGHLIGHT = {  # one painted sphere, one white positional light up and to the right of the eye
     "viewport": {"width": 96, "height": 96},
@@ -86,7 +62,6 @@ HIGHLIGHT = {  # one painted sphere, one white positional light up and to the ri
     "objects": [{"mesh": "sphere", "material": "paint",
                  "params": {"radius": 1.0, "segments": 48, "rings": 24}}]}
 
-ALL = [f"materials.*.{f}" for f in MATERIAL_FIELDS]
 CASES = {
     "spot": (SPOT, ["materials.*.ambient", "materials.*.diffuse"]),
     "highlight": (HIGHLIGHT, ALL),
@@ -99,15 +74,6 @@ def with_size(doc: dict, width: int, height: int) -> dict:
     return {**doc, "viewport": {"width": width, "height": height}}
 
 
-def at_defaults(scene, fields=MATERIAL_FIELDS):
-    """`scene` with its materials' `fields` at OpenGL's defaults (the fit's base state)."""
-    gl = Material.make()
-    mats = {k: dataclasses.replace(m, **{f: getattr(gl, f) for f in fields})
-            for k, m in scene.lighting.materials.items()}
-    return dataclasses.replace(scene, lighting=Lighting(scene.lighting.lights, mats,
-                                                        scene.lighting.light_model))
-
-
 def make_problem(doc: dict, free: list[str], quantize: bool = True):
     """(problem, true values): the truth rendered in float64 (rounded to 8 bits if
     `quantize`), the fit set up on the scene with the free fields at GL defaults."""
@@ -115,7 +81,7 @@ def make_problem(doc: dict, free: list[str], quantize: bool = True):
     img = render(truth, dtype=np.float64)
     target = to_uint8(img) / 255.0 if quantize else np.asarray(img, np.float64)
     fields = sorted({p.rsplit(".", 1)[1] for p in free if p.startswith("materials.")})
-    problem = setup(at_defaults(truth, fields), free, targets=[target])
+    problem = setup(defaults(truth, fields), free, targets=[target])
     true = Params(make_state(truth), problem.params.groups).start_values()
     return problem, true
 

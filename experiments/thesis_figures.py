@@ -41,7 +41,7 @@ sys.path.insert(0, str(ROOT / "experiments"))
 
 import numpy as np
 import tomli_w
-from robustness import ALL, at_defaults
+from robustness import ALL
 
 import model  # noqa: F401
 from calib.diagnose import diagnose
@@ -50,6 +50,7 @@ from calib.init import initial_values
 from calib.params import Params, make_state
 from model import image, loads_scene, prepare, thesis_attenuation, to_uint8
 from model.state import Lighting
+from tests.test_fit import defaults
 
 M5 = ("masonry", "concrete", "aluminum", "wood", "steel")
 SCALES = (0.5, 1.0, 2.0, 4.0)
@@ -149,7 +150,8 @@ def fit_thesis(draw, size) -> dict:
     truth = training_scene(size)
     targets = [draw(truth, i) / 255.0 for i in range(len(truth.views))]
     t0 = time.perf_counter()
-    problem = setup(at_defaults(truth), ALL, targets=targets)
+    problem = setup(defaults(truth, ("ambient", "diffuse", "specular", "shininess")), ALL,
+                    targets=targets)
     start = initial_values(problem)
     result = solve(problem, start=start)
     diag = diagnose(result)
