@@ -13,6 +13,7 @@ from __future__ import annotations
 import time
 import warnings
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import equinox as eqx
 import jax
@@ -25,6 +26,7 @@ from model.lighting import generic_key, lighting_key
 from model.render import prepare
 from model.scene import Scene, resolve_lighting
 
+from . import jacobian as grouping
 from .aot import compiled
 from .io import read_image
 from .params import Params, State, field_of, make_state, select
@@ -86,16 +88,37 @@ class FitWarning(UserWarning):
 
 @dataclass(frozen=True)
 class Config:
-    """The static part of a fit (hashable): what is free and how the residual is formed."""
+    """The static part of a fit (hashable): what is free and how the residual is formed;
+    touch/colors/classes: calib.jacobian's column groups (colors None: plain forward mode)."""
 
     groups: tuple
     loss: str
     reduce: bool
     dtype: str
+    touch: tuple = ()
+    colors: tuple | None = None
+    classes: tuple = ()
 
 
 def rows(config: Config, values: jax.Array, data) -> jax.Array:
-    """The residual vector for physical `values` (n,); data = (views, base State, prior)."""
+    """The residual vector for physical `values` (n,); data = (views, base State, prior).
+    Its derivatives come from config.colors' grouped tangents (calib.jacobian) where set."""
+    if config.colors is None:
+        return _rows(config, values, data)
+    return grouping.grouped(lambda v: _rows(config, v, data), config.colors,
+                            lambda: _structure(config, data)[1])(values)
+
+
+def _structure(config: Config, data) -> tuple:
+    """(row_class (rows,), depends (rows, n) bool, P (classes, groups, n)) of calib.jacobian."""
+    views, _, prior = data
+    n_prior = 0 if prior is None else len(prior[0])
+    P = grouping.selection(config.touch, config.colors, config.classes, n_prior)
+    row_class = grouping.row_classes(config.classes, views, config.reduce, n_prior)
+    return row_class, jnp.asarray(P.any(axis=1))[row_class], P
+
+
+def _rows(config: Config, values: jax.Array, data) -> jax.Array:
     views, base, prior = data
     dtype = jnp.dtype(config.dtype)
     state = Params(base, config.groups).state(values)
@@ -137,9 +160,12 @@ class Problem:
     def n_values(self) -> int:
         return sum(v.n_values for v in self.views)
 
-    @property
+    @cached_property
     def config(self) -> Config:
-        return Config(self.params.groups, self.loss, self.reduce, jnp.dtype(self.dtype).name)
+        touch = grouping.touches(self.params)
+        colors, classes = grouping.coloring(touch, self.views, self.reduce)
+        return Config(self.params.groups, self.loss, self.reduce, jnp.dtype(self.dtype).name,
+                      touch, colors, classes)
 
     @property
     def data(self):
@@ -344,8 +370,14 @@ def _fit_program(static: tuple, u0: jax.Array, data) -> tuple:
             jax.debug.callback(_report_progress, jnp.sum(r * r))
         return r
 
-    sol = optx.least_squares(fn, SOLVERS[solver](rtol, atol), u0 / scale, max_steps=max_steps,
-                             throw=False)
+    method = SOLVERS[solver](rtol, atol)
+    if solver == "lm" and config.colors is not None:  # JᵀJ from the grouped columns
+        row_class, _, P = _structure(config, data)
+        seeds = np.eye(max(config.colors) + 1)[list(config.colors)].T
+        method = eqx.tree_at(lambda s: s.descent, method,
+                             grouping.GroupedDampedNewton(jnp.asarray(seeds), row_class,
+                                                          jnp.asarray(P)))
+    sol = optx.least_squares(fn, method, u0 / scale, max_steps=max_steps, throw=False)
     u = sol.value * scale
     found = jnp.stack([sol.result == getattr(optx.RESULTS, n) for n in RESULT_NAMES])
     code = jnp.where(found.any(), jnp.argmax(found), len(RESULT_NAMES))

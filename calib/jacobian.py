@@ -1,0 +1,176 @@
+"""The residual's Jacobian by groups of columns that share no row (Curtis, Powell & Reid 1974).
+
+A material's constants move only the rows of triangles drawn with it: masonry's diffuse red
+and wood's never meet in one row. Columns that share no row can share one forward-mode
+tangent: its JVP is their sum, and each row's entry in it belongs to the one column of the
+group that touches that row. On the thesis frame the 50 material values (five materials'
+ambient, diffuse, specular and shininess) need 10 tangents instead of 50. The numbers are those
+of plain forward mode (the same sums, not an approximation). Values that every row reads
+(lights, the light model, the rig) get a tangent of their own; where no two columns can share
+one, the residual keeps plain autodiff.
+
+The same structure makes LM's normal equations cheap. Rows of one class (the material set
+they read) see at most one value per group, so with the grouped columns J_S = J S (rows × g)
+
+    JᵀJ = Σ_k P_kᵀ (J_S,kᵀ J_S,k) P_k,   P_k (g × n): group c -> its value that class k reads,
+
+which costs rows·g² instead of rows·n²: the linear algebra of a step no longer grows with the
+mesh as the Jacobian's n columns would make it (`GroupedDampedNewton`, docs/benchmarks.md).
+
+    colors, classes = coloring(touches(params), views, reduce)   # host, once
+    fn = grouped(fn, colors, lambda: dependence(...))            # fn with a JVP that uses them
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import jax.scipy.linalg as jsl
+import numpy as np
+import optimistix as optx
+
+
+def touches(params) -> tuple:
+    """Per value (n,): the (sorted) material names whose rows it can move, or None (every
+    row). Tuples, not sets: the repr is part of a compiled program's cache key."""
+    out = []
+    for g in params.groups:
+        names = None
+        if all(p.startswith("materials.") for p in g.paths):
+            names = tuple(sorted({p.split(".")[1] for p in g.paths}))
+        out += [names] * g.size
+    return tuple(out)
+
+
+def unit_materials(view, reduce: bool, xp=np):
+    """(units, corners) material ids (into `view.geometry.material_names`) of the vertices each
+    unit of rows reads, and the rows per unit: a triangle slot's 3·rows (reduced) or a counted
+    fragment's 3 channels (full; flat shading reads the provoking vertex only)."""
+    material = xp.asarray(view.geometry.material)
+    if reduce:
+        return material[xp.asarray(view.corner)], int(np.shape(view.A)[1]) * 3
+    sel = xp.asarray(view.sel)
+    flat = view.geometry.flat_vertex
+    vertex = (xp.asarray(flat)[sel][:, None] if flat is not None
+              else xp.asarray(view.geometry.frags.vertex)[sel])
+    return material[vertex], 3
+
+
+def _reads(touch: tuple, names) -> np.ndarray:
+    """(n, len(names)) whether value j moves the rows of material names[m]."""
+    return np.array([[t is None or m in t for m in names] for t in touch], bool).reshape(
+        len(touch), len(names))
+
+
+def coloring(touch: tuple, views, reduce: bool) -> tuple[tuple | None, tuple]:
+    """(colors, classes): a group per value such that no residual row reads two values of one
+    group (greedy, in value order), or None when that needs as many groups as values; and the
+    row classes, the distinct sorted material-name sets that rows read. Prior rows read one
+    value each and bind nothing."""
+    n = len(touch)
+    classes = set()
+    for view in views:
+        ids, _ = unit_materials(view, reduce)
+        names = view.geometry.material_names
+        classes |= {tuple(sorted({names[m] for m in combo}))
+                    for combo in np.unique(np.asarray(ids), axis=0)}
+    classes = tuple(sorted(classes))
+    conflict = np.eye(n, dtype=bool)
+    for cls in classes:
+        reads = _reads(touch, cls).any(axis=1)
+        conflict |= reads[:, None] & reads[None, :]
+    colors = np.full(n, -1)
+    for j in range(n):
+        taken = set(colors[conflict[j] & (colors >= 0)])
+        colors[j] = next(c for c in range(n) if c not in taken)
+    return (None if colors.max() + 1 >= n else tuple(int(c) for c in colors)), classes
+
+
+def selection(touch: tuple, colors: tuple, classes: tuple, n_prior: int) -> np.ndarray:
+    """(classes + n_prior, groups, n) P: P[k, c, j] = 1 where value j is group c's value that
+    rows of class k read (prior row j is a class of its own, reading value j)."""
+    colors = np.asarray(colors)
+    n, g = len(colors), colors.max() + 1
+    P = np.zeros((len(classes) + n_prior, g, n))
+    for k, cls in enumerate(classes):
+        j = np.flatnonzero(_reads(touch, cls).any(axis=1))
+        P[k, colors[j], j] = 1.0
+    j = np.arange(n_prior)
+    P[len(classes) + j, colors[j], j] = 1.0
+    return P
+
+
+def row_classes(classes: tuple, views, reduce: bool, n_prior: int) -> jax.Array:
+    """(rows,) the class of every residual row, in the residual's order: the views' rows, then
+    the prior's (class len(classes) + j for prior row j)."""
+    parts = []
+    for view in views:
+        ids, per = unit_materials(view, reduce, jnp)
+        names = view.geometry.material_names
+        table = np.array([[m in cls for m in names] for cls in classes], bool)  # (K, M)
+        sets = (ids[:, :, None] == jnp.arange(len(names))).any(axis=1)  # (units, M)
+        k = jnp.argmax((sets[:, None, :] == table[None]).all(axis=-1), axis=1)
+        parts.append(jnp.repeat(k, per))
+    parts.append(len(classes) + jnp.arange(n_prior))
+    return jnp.concatenate(parts)
+
+
+def grouped(fn, colors: tuple, depends):
+    """`fn` (n,) -> (rows,) with a JVP rule that builds the whole Jacobian from one tangent per
+    group, then applies it: `jax.jacfwd`, `jax.linearize` (optimistix) and `jax.grad` (by
+    transposing J dv) all go through it. depends() -> (rows, n) bool: row i reads value j."""
+    colors = np.asarray(colors)
+    seeds = np.eye(colors.max() + 1)[colors].T  # (groups, n)
+
+    @jax.custom_jvp
+    def f(v):
+        return fn(v)
+
+    @f.defjvp
+    def f_jvp(primals, tangents):
+        (v,), (dv,) = primals, tangents
+        r, jc = jax.vmap(lambda s: jax.jvp(fn, (v,), (s,)), out_axes=(None, 1))(
+            jnp.asarray(seeds, v.dtype))
+        J = jnp.where(depends(), jc[:, colors], 0.0)
+        return r, J @ dv
+
+    return f
+
+
+class _GroupedState(eqx.Module):
+    gram: jax.Array  # (n, n) JᵀJ
+    grad: jax.Array  # (n,) Jᵀr
+
+
+class GroupedDampedNewton(optx.AbstractDescent):
+    """Levenberg–Marquardt's damped step (JᵀJ + λI) δ = −Jᵀr, λ = 1/step size, as optimistix's
+    DampedNewtonDescent takes it, with JᵀJ and Jᵀr formed once per accepted point from the
+    grouped columns (rows·g² work) instead of materializing [J; √λI] at every trial step.
+    seeds (g, n) the groups' tangents; row_class (rows,); P (classes, g, n) `selection`."""
+
+    seeds: jax.Array
+    row_class: jax.Array
+    P: jax.Array
+
+    def init(self, y, f_info_struct):
+        n = y.shape[0]
+        return _GroupedState(jnp.zeros((n, n), y.dtype), jnp.zeros(n, y.dtype))
+
+    def query(self, y, f_info, state):
+        js = jax.vmap(f_info.jac.mv)(self.seeds.astype(y.dtype)).T  # (rows, g)
+        k = self.P.shape[0]
+        blocks = jax.ops.segment_sum(js[:, :, None] * js[:, None, :], self.row_class, k)
+        proj = jax.ops.segment_sum(js * f_info.residual[:, None], self.row_class, k)
+        P = self.P.astype(y.dtype)
+        gram = jnp.einsum("kab,kaj,kbl->jl", blocks, P, P)
+        return _GroupedState(gram, jnp.einsum("ka,kaj->j", proj, P))
+
+    def step(self, step_size, state):
+        eps = jnp.finfo(step_size.dtype).eps
+        lam = jnp.where(step_size > eps, 1 / jnp.where(step_size > eps, step_size, 1),
+                        jnp.finfo(step_size.dtype).max)
+        n = state.grad.shape[0]
+        delta = jsl.cho_solve(jsl.cho_factor(state.gram + lam * jnp.eye(n, dtype=lam.dtype)),
+                              state.grad)
+        return -delta, optx.RESULTS.successful

@@ -1,0 +1,130 @@
+"""The grouped Jacobian (calib.jacobian) against plain forward mode, and LM's grouped normal
+equations against optimistix's own damped Newton step: the same numbers, fewer tangents."""
+
+import copy
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import lineax as lx
+import numpy as np
+import optimistix as optx
+import pytest
+import tomli_w
+
+from calib.fit import _jacobian, _structure, rows, setup, solve
+from calib.jacobian import GroupedDampedNewton
+from calib.params import make_state
+from model import loads_scene, render
+from tests.test_fit import ALL, FRAME, M5, ROOT, SPOT, defaults
+
+
+def plain(problem):
+    """The same problem with plain autodiff (no column groups) and optimistix's own LM step."""
+    q = copy.copy(problem)
+    q.__dict__["config"] = dataclasses.replace(problem.config, colors=None)
+    return q
+
+
+def scene(doc, size=(96, 72), **extra):
+    doc = {**doc, "viewport": {"width": size[0], "height": size[1]}, **extra}
+    return loads_scene(tomli_w.dumps(doc), ROOT)
+
+
+def jacobians(problem, values):
+    x, data = jnp.asarray(values, problem.dtype), problem.data
+    return [np.asarray(jax.jit(_jacobian, static_argnums=0)(p.config, x, data))
+            for p in (problem, plain(problem))]
+
+
+CASES = {  # free values, tie, reduce, shade model
+    "materials, reduced": (ALL, (), True, "smooth"),
+    "materials and a light, full": (ALL + ["rig.diffuse"], (), False, "smooth"),
+    "a tie across materials, flat": (ALL, ("materials.wood.diffuse", "materials.steel.diffuse"),
+                                     True, "flat"),
+}
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_grouped_jacobian_equals_forward_mode(case, tmp_path):
+    free, tie, reduce, shade = CASES[case]
+    truth = scene({**FRAME, "render": {"shade_model": shade}})
+    target = np.asarray(render(truth))
+    prior = make_state(truth) if "light" in case else None  # prior rows: one value each
+    problem = setup(defaults(truth), free, tie, targets=[target], reduce=reduce, prior=prior)
+    assert problem.config.colors is not None, "five materials' values share groups"
+    rng = np.random.default_rng(1)
+    start = problem.params.start_values()
+    values = np.clip(start + rng.uniform(0.05, 0.3, start.shape), 0.01, 0.95)
+    grouped, reference = jacobians(problem, values)
+    assert np.abs(reference).max() > 0
+    np.testing.assert_allclose(grouped, reference, rtol=1e-12, atol=1e-14)
+
+
+def test_groups_of_the_thesis_frame():
+    problem = setup(defaults(scene(FRAME)), ALL + ["rig.diffuse"],
+                    targets=[np.asarray(render(scene(FRAME)))])
+    colors = np.asarray(problem.config.colors)
+    labels = problem.params.labels()
+    assert len(labels) == 53
+    # the rig's color reads every row: a group of its own per component
+    rig = [i for i, l in enumerate(labels) if l.startswith("rig.")]
+    assert all((colors == colors[i]).sum() == 1 for i in rig)
+    # each material-value kind (e.g. diffuse red) is one group across the five materials
+    for field in ("ambient[r]", "diffuse[g]", "specular[b]", "shininess"):
+        members = [i for i, l in enumerate(labels)
+                   if l.startswith("materials.") and l.endswith(field)]
+        assert len(members) == len(M5) and len(set(colors[members])) == 1
+    assert colors.max() + 1 == 10 + 3
+
+
+def test_one_material_keeps_plain_autodiff():
+    truth = scene(SPOT)
+    problem = setup(defaults(truth), ["materials.warm.diffuse", "lights[*].diffuse"],
+                    targets=[np.asarray(render(truth))])
+    assert problem.config.colors is None  # every value reads the warm sphere's rows
+
+
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_grouped_lm_fits_as_optimistix_lm(dtype):
+    truth = scene(SPOT)
+    problem = setup(defaults(truth), ["materials.*.diffuse", "materials.*.ambient"],
+                    targets=[np.asarray(render(truth), np.float64)], dtype=jnp.dtype(dtype))
+    assert problem.config.colors is not None
+    ours, theirs = solve(problem), solve(plain(problem))
+    if dtype == "float64":  # (float32 meets the cost, not rtol 1e-6 on it: max steps)
+        assert ours.success and theirs.success
+    np.testing.assert_allclose(ours.values, theirs.values, atol=1e-6 if dtype == "float64" else 1e-5)
+    assert ours.cost <= theirs.cost * (1 + 1e-6)
+
+
+@pytest.mark.parametrize("case", ["materials, reduced", "materials and a light, full"])
+def test_grouped_normal_equations_equal_jtj(case):
+    """LM's grouped JᵀJ and Jᵀr (rows·g² work) equal those of the plain Jacobian, prior
+    rows included."""
+    free, tie, reduce, _ = CASES[case]
+    truth = scene(FRAME)
+    prior = make_state(truth) if "light" in case else None
+    problem = setup(defaults(truth), free, tie, targets=[np.asarray(render(truth))],
+                    reduce=reduce, prior=prior)
+    config, data = problem.config, problem.data
+    values = jnp.asarray(problem.params.start_values() + 0.1)
+    seeds = np.eye(max(config.colors) + 1)[list(config.colors)].T
+
+    @jax.jit  # (as in the solve: eager JAX rounds the float32 GL state differently)
+    def query(values, data):
+        r, lin = jax.linearize(lambda v: rows(config, v, data), values)
+        f_info = optx.FunctionInfo.ResidualJac(r, lx.FunctionLinearOperator(
+            lin, jax.eval_shape(lambda: values)))
+        row_class, _, P = _structure(config, data)
+        descent = GroupedDampedNewton(jnp.asarray(seeds), row_class, jnp.asarray(P))
+        return r, descent, descent.query(values, f_info, descent.init(values, None))
+
+    r, descent, state = query(values, data)
+    J = jacobians(problem, values)[1]
+    np.testing.assert_allclose(state.gram, J.T @ J, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(state.grad, J.T @ np.asarray(r), rtol=1e-10, atol=1e-10)
+    lam = 0.3  # the damped step solves (JᵀJ + λI) δ = −Jᵀr
+    step, _ = descent.step(jnp.asarray(1 / lam), state)
+    np.testing.assert_allclose(step, -np.linalg.solve(J.T @ J + lam * np.eye(len(values)),
+                                                      J.T @ np.asarray(r)), rtol=1e-8)
