@@ -15,10 +15,8 @@ import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
-import lineax as lx
 import numpy as np
 import optimistix as optx
 
@@ -31,50 +29,9 @@ from .aot import compiled
 from .io import read_image
 from .params import Params, State, field_of, make_state, select
 from .residual import LOSSES, ViewData, full_rows, prepare_view, reduced_rows
+from .solvers import SOLVERS, method
 
 
-def _in_dtype_of(state, y):
-    """`state` with its float scalars in the dtype of y: optimistix starts some as
-    `jnp.array(1.0)`, float64 under jax_enable_x64, which breaks float32 LM and Dogleg fits."""
-    dtype = jax.tree_util.tree_leaves(y)[0].dtype
-    return jax.tree_util.tree_map(
-        lambda a: a.astype(dtype) if isinstance(a, jax.Array) and a.ndim == 0
-        and jnp.issubdtype(a.dtype, jnp.floating) else a, state)
-
-
-class _TrustRegion(optx.ClassicalTrustRegion):
-    def init(self, y, f_info_struct):
-        return _in_dtype_of(super().init(y, f_info_struct), y)
-
-
-class _DoglegDescent(optx.DoglegDescent):
-    def init(self, y, f_info_struct):
-        return _in_dtype_of(super().init(y, f_info_struct), y)
-
-
-def _lm(rtol, atol):
-    solver = optx.LevenbergMarquardt(rtol=rtol, atol=atol, linear_solver=lx.Normal(lx.Cholesky()))
-    return eqx.tree_at(lambda s: s.search, solver, _TrustRegion())
-
-
-def _dogleg(rtol, atol):
-    solver = optx.Dogleg(rtol=rtol, atol=atol)
-    return eqx.tree_at(lambda s: (s.search, s.descent), solver,
-                       (_TrustRegion(), _DoglegDescent(linear_solver=lx.Normal(lx.SVD()))))
-
-
-SOLVERS = {
-    # LM's damped system JᵀJ + λI is positive definite: the normal equations by Cholesky are
-    # ~15x faster per step than optimistix's default QR of [J; √λ I] (docs/benchmarks.md).
-    # Gauss-Newton's and the Dogleg's undamped JᵀJ may be singular (gauges): an SVD of the
-    # normal equations (pseudo-inverse), still several times faster than jaxlib's tall QR,
-    # whose OpenBLAS threads oversubscribe a loaded CPU.
-    "lm": _lm,
-    "gn": lambda rtol, atol: optx.GaussNewton(rtol=rtol, atol=atol,
-                                              linear_solver=lx.Normal(lx.SVD())),
-    "dogleg": _dogleg,
-    "bfgs": lambda rtol, atol: optx.BFGS(rtol=rtol, atol=atol),
-}
 SATURATED_WARN, SATURATED_ERROR = 0.5, 0.98
 
 
@@ -155,6 +112,7 @@ class Problem:
     reduce: bool
     dtype: object
     prior: tuple[np.ndarray, np.ndarray] | None = None
+    grouped: bool = True
 
     @property
     def n_values(self) -> int:
@@ -164,6 +122,7 @@ class Problem:
     def config(self) -> Config:
         touch = grouping.touches(self.params)
         colors, classes = grouping.coloring(touch, self.views, self.reduce)
+        colors = colors if self.grouped else None
         return Config(self.params.groups, self.loss, self.reduce, jnp.dtype(self.dtype).name,
                       touch, colors, classes)
 
@@ -199,7 +158,7 @@ class Problem:
                                    np.unique(v.geometry.frags.tri[v.sel]) if self.reduce else None)
                       for v, t, c in zip(self.views, targets, counted))
         return Problem(self.scene, self.params, views, targets, counted, self.loss, self.reduce,
-                       self.dtype, self.prior)
+                       self.dtype, self.prior, self.grouped)
 
 
 def _generic(params: Params, state: State) -> frozenset:
@@ -269,7 +228,7 @@ def _load_mask(scene: Scene, i: int, masks) -> np.ndarray | None:
 def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, masks=None,
           loss: str = "rgb", reduce: bool | None = None, dtype=jnp.float64,
           prior: State | None = None, prior_weight: float = 1e-2,
-          generic: bool = False) -> Problem:
+          generic: bool = False, grouped: bool = True) -> Problem:
     """Prepare a fit of the paths matching `free` (and `tie`) of `scene` to its targets.
 
     targets/masks: per view, arrays or image paths (default: the views' target/mask files).
@@ -278,7 +237,8 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
     component, in the units of the residual), to fix a gauge the images cannot fix.
     generic: shade with `generic_key` (every enabled light runs its spot, attenuation and
     highlight code) instead of the scene's specialized `lighting_key`: the same images, to
-    measure what specialization saves."""
+    measure what specialization saves. grouped=False: plain forward mode and optimistix's own
+    LM step instead of calib.jacobian's column groups (the same numbers; to measure them)."""
     if loss not in LOSSES:
         raise FitError(f"loss {loss!r}; valid: {', '.join(LOSSES)}")
     reduce = (loss == "rgb") if reduce is None else reduce
@@ -316,7 +276,7 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
         mean = Params(prior, params.groups).start_values()
         prior_pair = (mean, np.full(len(mean), np.sqrt(prior_weight)))
     return Problem(scene, params, tuple(views), tuple(target_images), tuple(counted), loss,
-                   reduce, dtype, prior_pair)
+                   reduce, dtype, prior_pair, grouped)
 
 
 @dataclass
@@ -370,14 +330,13 @@ def _fit_program(static: tuple, u0: jax.Array, data) -> tuple:
             jax.debug.callback(_report_progress, jnp.sum(r * r))
         return r
 
-    method = SOLVERS[solver](rtol, atol)
-    if solver == "lm" and config.colors is not None:  # JᵀJ from the grouped columns
+    descent = None
+    if config.colors is not None:  # LM's JᵀJ from the grouped columns
         row_class, _, P = _structure(config, data)
         seeds = np.eye(max(config.colors) + 1)[list(config.colors)].T
-        method = eqx.tree_at(lambda s: s.descent, method,
-                             grouping.GroupedDampedNewton(jnp.asarray(seeds), row_class,
-                                                          jnp.asarray(P)))
-    sol = optx.least_squares(fn, method, u0 / scale, max_steps=max_steps, throw=False)
+        descent = grouping.GroupedDampedNewton(jnp.asarray(seeds), row_class, jnp.asarray(P))
+    sol = optx.least_squares(fn, method(solver, rtol, atol, descent), u0 / scale,
+                             max_steps=max_steps, throw=False)
     u = sol.value * scale
     found = jnp.stack([sol.result == getattr(optx.RESULTS, n) for n in RESULT_NAMES])
     code = jnp.where(found.any(), jnp.argmax(found), len(RESULT_NAMES))

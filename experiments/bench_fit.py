@@ -108,12 +108,12 @@ class Case:
     start: np.ndarray | None = None
     init_s: float = 0.0
 
-    def problem(self, dtype="float64", reduce=True, generic=False):
-        k = (dtype, reduce, generic)
+    def problem(self, dtype="float64", reduce=True, generic=False, grouped=True):
+        k = (dtype, reduce, generic) + (() if grouped else ("plain",))
         if k not in self.problems:
             t = time.perf_counter()
             p = setup(self.start_scene, ALL, targets=[self.target8 / 255.0],
-                      dtype=DTYPES[dtype], reduce=reduce, generic=generic)
+                      dtype=DTYPES[dtype], reduce=reduce, generic=generic, grouped=grouped)
             self.problems[k] = (p, time.perf_counter() - t)
         return self.problems[k][0]
 
@@ -352,15 +352,19 @@ def tables(result: dict) -> str:
     out += [fit_line(r) for r in grid] + [""]
     out += ["| scene | size | " + cols, "|---|---:|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     out += [fit_line(r, True) for r in sized] + [""]
-    out += ["| scene | size | ms/step (median) | ms/step (min) | Jacobian ms | triangles | "
-            "vertices | fragments |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    out += ["| scene | size | ms/step (median) | ms/step (min) | Jacobian ms | plain ms/step | "
+            "plain Jacobian ms | triangles | vertices | fragments |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for name, e in result["per_iteration"].items():
+        plain = e.get("plain", {})
         for z in e["sizes"]:
             z_ = str(z)
             get = lambda d: d.get(z_, d.get(z))
+            opt = lambda d: f"{get(d):.2f}" if d else "—"
             out.append(f"| {name} | {z}² | {get(e['ms_per_step']):.2f} | "
                        f"{get(e.get('ms_per_step_min', e['ms_per_step'])):.2f} | "
-                       f"{get(e['jacobian_ms']):.2f} | {get(e['triangles'])} | "
+                       f"{get(e['jacobian_ms']):.2f} | {opt(plain.get('ms_per_step'))} | "
+                       f"{opt(plain.get('jacobian_ms'))} | {get(e['triangles'])} | "
                        f"{get(e['vertices'])} | {get(e['fragments'])} |")
     out += ["", "| run | wall s | renders | largest error | (shininess relative) | status |",
             "|---|---:|---:|---:|---:|---|"]
@@ -494,24 +498,36 @@ def main(argv=None) -> int:
     per_iteration = {}
     for name in SCENES:
         pair = {z: case(name, z) for z in (small, large)}
-        t = interleaved({z: (lambda c=c: step_ms(c)) for z, c in pair.items()}, a.repeat)
-        jac = interleaved({z: (lambda c=c: kernel_ms(c.problem(), c.start)) for z, c in pair.items()},
-                          a.repeat)
-        med = {z: statistics.median(v) for z, v in t.items()}
-        least = {z: min(v) for z, v in t.items()}
+        # grouped (the default) and plain forward mode with optimistix's own LM step, interleaved
+        t = interleaved({(z, g): (lambda c=c, g=g: step_ms(c, c.problem(grouped=g)))
+                         for z, c in pair.items() for g in (True, False)}, a.repeat)
+        jac = interleaved({(z, g): (lambda c=c, g=g: kernel_ms(c.problem(grouped=g), c.start))
+                           for z, c in pair.items() for g in (True, False)}, a.repeat)
+        med = {k: statistics.median(v) for k, v in t.items()}
+        least = {k: min(v) for k, v in t.items()}
+        per = lambda d, g: {z: d[z, g] for z in (small, large)}
+        config = pair[small].problem().config
         per_iteration[name] = {
-            "sizes": [small, large], "ms_per_step": med, "ms_per_step_all": t,
-            "ratio": med[large] / med[small], "ms_per_step_min": least,
-            "ratio_of_minima": least[large] / least[small],
-            "jacobian_ms": {z: statistics.median(v) for z, v in jac.items()},
+            "sizes": [small, large], "ms_per_step": per(med, True),
+            "ms_per_step_all": per(t, True), "ratio": med[large, True] / med[small, True],
+            "ms_per_step_min": per(least, True),
+            "ratio_of_minima": least[large, True] / least[small, True],
+            "jacobian_ms": {z: statistics.median(jac[z, True]) for z in (small, large)},
+            "values": len(config.touch),
+            "groups": len(config.touch) if config.colors is None else max(config.colors) + 1,
+            "plain": {"ms_per_step": per(med, False), "ms_per_step_all": per(t, False),
+                      "ratio": med[large, False] / med[small, False],
+                      "jacobian_ms": {z: statistics.median(jac[z, False]) for z in (small, large)}},
             "triangles": {z: int(np.asarray(c.problem().views[0].A).shape[0]) for z, c in pair.items()},
             "vertices": {z: len(c.problem().views[0].geometry.eye_positions)
                          for z, c in pair.items()},
             "fragments": {z: len(c.problem().views[0].sel) for z, c in pair.items()}}
         e = per_iteration[name]
-        print(f"  {name}: {med[small]:.2f} ms/step at {small}², {med[large]:.2f} at {large}², "
-              f"ratio {e['ratio']:.2f}; Jacobian {e['jacobian_ms'][small]:.2f} vs "
-              f"{e['jacobian_ms'][large]:.2f} ms; triangles {e['triangles']}", flush=True)
+        print(f"  {name}: {med[small, True]:.2f} ms/step at {small}², {med[large, True]:.2f} at "
+              f"{large}², ratio {e['ratio']:.2f} (plain: {med[small, False]:.2f}, "
+              f"{med[large, False]:.2f}, ratio {e['plain']['ratio']:.2f}); Jacobian "
+              f"{e['jacobian_ms'][small]:.2f} vs {e['jacobian_ms'][large]:.2f} ms; "
+              f"triangles {e['triangles']}", flush=True)
     print("(4) specialization on the thesis rig", flush=True)
     special = []
     for size, reduce in ((a.cli_size, True), (small, False)):

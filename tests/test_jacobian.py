@@ -1,7 +1,6 @@
 """The grouped Jacobian (calib.jacobian) against plain forward mode, and LM's grouped normal
 equations against optimistix's own damped Newton step: the same numbers, fewer tangents."""
 
-import copy
 import dataclasses
 
 import jax
@@ -21,9 +20,7 @@ from tests.test_fit import ALL, FRAME, M5, ROOT, SPOT, defaults
 
 def plain(problem):
     """The same problem with plain autodiff (no column groups) and optimistix's own LM step."""
-    q = copy.copy(problem)
-    q.__dict__["config"] = dataclasses.replace(problem.config, colors=None)
-    return q
+    return dataclasses.replace(problem, grouped=False)
 
 
 def scene(doc, size=(96, 72), **extra):
