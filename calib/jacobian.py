@@ -133,7 +133,7 @@ def grouped(fn, colors: tuple, depends):
         r, jc = jax.vmap(lambda s: jax.jvp(fn, (v,), (s,)), out_axes=(None, 1))(
             jnp.asarray(seeds, v.dtype))
         J = jnp.where(depends(), jc[:, colors], 0.0)
-        return r, J @ dv
+        return r, J @ dv.astype(J.dtype)  # (a float32 residual of float64 values)
 
     return f
 

@@ -85,7 +85,7 @@ def test_one_material_keeps_plain_autodiff():
 @pytest.mark.parametrize("dtype", ["float64", "float32"])
 def test_grouped_lm_fits_as_optimistix_lm(dtype):
     truth = scene(SPOT)
-    problem = setup(defaults(truth), ["materials.*.diffuse", "materials.*.ambient"],
+    problem = setup(defaults(truth), ["materials.*.diffuse", "materials.*.shininess"],
                     targets=[np.asarray(render(truth), np.float64)], dtype=jnp.dtype(dtype))
     assert problem.config.colors is not None
     ours, theirs = solve(problem), solve(plain(problem))
