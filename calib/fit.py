@@ -331,10 +331,10 @@ def _fit_program(static: tuple, u0: jax.Array, data) -> tuple:
         return r
 
     descent = None
-    if config.colors is not None:  # LM's JᵀJ from the grouped columns
+    if solver == "lm" and config.colors is not None:  # LM's JᵀJ from the grouped columns
         row_class, _, P = _structure(config, data)
-        seeds = np.eye(max(config.colors) + 1)[list(config.colors)].T
-        descent = grouping.GroupedDampedNewton(jnp.asarray(seeds), row_class, jnp.asarray(P))
+        descent = grouping.GroupedDampedNewton(jnp.asarray(grouping.seeds(config.colors)),
+                                               row_class, jnp.asarray(P))
     sol = optx.least_squares(fn, method(solver, rtol, atol, descent), u0 / scale,
                              max_steps=max_steps, throw=False)
     u = sol.value * scale

@@ -18,7 +18,7 @@ which costs rows·g² instead of rows·n²: the linear algebra of a step no long
 mesh as the Jacobian's n columns would make it (`GroupedDampedNewton`, docs/benchmarks.md).
 
     colors, classes = coloring(touches(params), views, reduce)   # host, once
-    fn = grouped(fn, colors, lambda: dependence(...))            # fn with a JVP that uses them
+    fn = grouped(fn, colors, depends)                            # fn with a JVP that uses them
 """
 
 from __future__ import annotations
@@ -116,12 +116,17 @@ def row_classes(classes: tuple, views, reduce: bool, n_prior: int) -> jax.Array:
     return jnp.concatenate(parts)
 
 
+def seeds(colors: tuple) -> np.ndarray:
+    """(groups, n) the tangent of each group: 1 at its values."""
+    colors = np.asarray(colors)
+    return np.eye(colors.max() + 1)[colors].T
+
+
 def grouped(fn, colors: tuple, depends):
     """`fn` (n,) -> (rows,) with a JVP rule that builds the whole Jacobian from one tangent per
     group, then applies it: `jax.jacfwd`, `jax.linearize` (optimistix) and `jax.grad` (by
     transposing J dv) all go through it. depends() -> (rows, n) bool: row i reads value j."""
-    colors = np.asarray(colors)
-    seeds = np.eye(colors.max() + 1)[colors].T  # (groups, n)
+    colors, group_tangents = np.asarray(colors), seeds(colors)
 
     @jax.custom_jvp
     def f(v):
@@ -131,7 +136,7 @@ def grouped(fn, colors: tuple, depends):
     def f_jvp(primals, tangents):
         (v,), (dv,) = primals, tangents
         r, jc = jax.vmap(lambda s: jax.jvp(fn, (v,), (s,)), out_axes=(None, 1))(
-            jnp.asarray(seeds, v.dtype))
+            jnp.asarray(group_tangents, v.dtype))
         J = jnp.where(depends(), jc[:, colors], 0.0)
         return r, J @ dv.astype(J.dtype)  # (a float32 residual of float64 values)
 

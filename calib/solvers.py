@@ -57,9 +57,9 @@ SOLVERS = {
 
 
 def method(solver: str, rtol: float, atol: float, descent=None):
-    """The optimistix solver `solver` (a SOLVERS key); `descent` replaces LM's damped Newton
-    descent (calib.jacobian.GroupedDampedNewton)."""
+    """The optimistix solver `solver` (a SOLVERS key); `descent` (LM only) replaces its damped
+    Newton descent (calib.jacobian.GroupedDampedNewton)."""
     out = SOLVERS[solver](rtol, atol)
-    if descent is not None and solver == "lm":
+    if descent is not None:
         out = eqx.tree_at(lambda s: s.descent, out, descent)
     return out

@@ -13,6 +13,7 @@ import tomli_w
 
 from calib.fit import _jacobian, _structure, rows, setup, solve
 from calib.jacobian import GroupedDampedNewton
+from calib.jacobian import seeds as grouping_seeds
 from calib.params import make_state
 from model import loads_scene, render
 from tests.test_fit import ALL, FRAME, M5, ROOT, SPOT, defaults
@@ -106,7 +107,7 @@ def test_grouped_normal_equations_equal_jtj(case):
                     reduce=reduce, prior=prior)
     config, data = problem.config, problem.data
     values = jnp.asarray(problem.params.start_values() + 0.1)
-    seeds = np.eye(max(config.colors) + 1)[list(config.colors)].T
+    seeds = grouping_seeds(config.colors)
 
     @jax.jit  # (as in the solve: eager JAX rounds the float32 GL state differently)
     def query(values, data):
