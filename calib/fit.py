@@ -63,16 +63,15 @@ def rows(config: Config, values: jax.Array, data) -> jax.Array:
     if config.colors is None:
         return _rows(config, values, data)
     return grouping.grouped(lambda v: _rows(config, v, data), config.colors,
-                            lambda: _structure(config, data)[1])(values)
+                            lambda: _structure(config, data))(values)
 
 
 def _structure(config: Config, data) -> tuple:
-    """(row_class (rows,), depends (rows, n) bool, P (classes, groups, n)) of calib.jacobian."""
+    """(Units, P (classes, groups, n)) of calib.jacobian."""
     views, _, prior = data
     n_prior = 0 if prior is None else len(prior[0])
     P = grouping.selection(config.touch, config.colors, config.classes, n_prior)
-    row_class = grouping.row_classes(config.classes, views, config.reduce, n_prior)
-    return row_class, jnp.asarray(P.any(axis=1))[row_class], P
+    return grouping.units(config.classes, views, config.reduce, n_prior), P
 
 
 def _rows(config: Config, values: jax.Array, data) -> jax.Array:
@@ -332,9 +331,9 @@ def _fit_program(static: tuple, u0: jax.Array, data) -> tuple:
 
     descent = None
     if solver == "lm" and config.colors is not None:  # LM's JᵀJ from the grouped columns
-        row_class, _, P = _structure(config, data)
+        unit, P = _structure(config, data)
         descent = grouping.GroupedDampedNewton(jnp.asarray(grouping.seeds(config.colors)),
-                                               row_class, jnp.asarray(P))
+                                               unit, jnp.asarray(P))
     sol = optx.least_squares(fn, method(solver, rtol, atol, descent), u0 / scale,
                              max_steps=max_steps, throw=False)
     u = sol.value * scale

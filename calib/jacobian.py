@@ -18,7 +18,7 @@ which costs rows·g² instead of rows·n²: the linear algebra of a step no long
 mesh as the Jacobian's n columns would make it (`GroupedDampedNewton`, docs/benchmarks.md).
 
     colors, classes = coloring(touches(params), views, reduce)   # host, once
-    fn = grouped(fn, colors, depends)                            # fn with a JVP that uses them
+    fn = grouped(fn, colors, structure)                          # fn with a JVP that uses them
 """
 
 from __future__ import annotations
@@ -101,19 +101,38 @@ def selection(touch: tuple, colors: tuple, classes: tuple, n_prior: int) -> np.n
     return P
 
 
-def row_classes(classes: tuple, views, reduce: bool, n_prior: int) -> jax.Array:
-    """(rows,) the class of every residual row, in the residual's order: the views' rows, then
-    the prior's (class len(classes) + j for prior row j)."""
-    parts = []
+class Units(eqx.Module):
+    """The residual's rows as units that read one material set each, in the residual's order:
+    per view its triangle slots (reduced) or counted fragments (full), then the prior's rows.
+    classes: per segment, (units,) the class of each unit; per: its rows per unit (static)."""
+
+    classes: tuple
+    per: tuple = eqx.field(static=True)
+
+    def blocks(self, x: jax.Array):
+        """Per segment, (units, per, ...) of the rows-first array x, with its units' classes."""
+        start = 0
+        for cls, per in zip(self.classes, self.per):
+            n = cls.shape[0] * per
+            yield x[start:start + n].reshape(cls.shape[0], per, *x.shape[1:]), cls
+            start += n
+
+
+def units(classes: tuple, views, reduce: bool, n_prior: int) -> Units:
+    """The residual's `Units` (a pytree: its class arrays are computed from data in the
+    program); prior row j is a unit of class len(classes) + j."""
+    parts, per = [], []
     for view in views:
-        ids, per = unit_materials(view, reduce, jnp)
+        ids, p = unit_materials(view, reduce, jnp)
         names = view.geometry.material_names
         table = np.array([[m in cls for m in names] for cls in classes], bool)  # (K, M)
         sets = (ids[:, :, None] == jnp.arange(len(names))).any(axis=1)  # (units, M)
-        k = jnp.argmax((sets[:, None, :] == table[None]).all(axis=-1), axis=1)
-        parts.append(jnp.repeat(k, per))
-    parts.append(len(classes) + jnp.arange(n_prior))
-    return jnp.concatenate(parts)
+        parts.append(jnp.argmax((sets[:, None, :] == table[None]).all(axis=-1), axis=1))
+        per.append(p)
+    if n_prior:
+        parts.append(len(classes) + jnp.arange(n_prior))
+        per.append(1)
+    return Units(tuple(parts), tuple(per))
 
 
 def seeds(colors: tuple) -> np.ndarray:
@@ -122,11 +141,14 @@ def seeds(colors: tuple) -> np.ndarray:
     return np.eye(colors.max() + 1)[colors].T
 
 
-def grouped(fn, colors: tuple, depends):
-    """`fn` (n,) -> (rows,) with a JVP rule that builds the whole Jacobian from one tangent per
-    group, then applies it: `jax.jacfwd`, `jax.linearize` (optimistix) and `jax.grad` (by
-    transposing J dv) all go through it. depends() -> (rows, n) bool: row i reads value j."""
-    colors, group_tangents = np.asarray(colors), seeds(colors)
+def grouped(fn, colors: tuple, structure):
+    """`fn` (n,) -> (rows,) with a JVP rule that takes one tangent per group and applies the
+    grouped columns J_S (rows × g) directly: row i's entry of J dv is Σ_c J_S[i, c] dv[j_c],
+    j_c the value of group c that the row's class reads (P), so neither the (rows × n)
+    Jacobian nor a dependence mask is ever formed. `jax.jacfwd`, `jax.linearize` (optimistix)
+    and `jax.grad` (by transposing J dv) all go through it.
+    structure() -> (`Units`, P (classes, g, n) of `selection`)."""
+    group_tangents = seeds(colors)
 
     @jax.custom_jvp
     def f(v):
@@ -135,10 +157,14 @@ def grouped(fn, colors: tuple, depends):
     @f.defjvp
     def f_jvp(primals, tangents):
         (v,), (dv,) = primals, tangents
-        r, jc = jax.vmap(lambda s: jax.jvp(fn, (v,), (s,)), out_axes=(None, 1))(
+        r, js = jax.vmap(lambda s: jax.jvp(fn, (v,), (s,)), out_axes=(None, 1))(
             jnp.asarray(group_tangents, v.dtype))
-        J = jnp.where(depends(), jc[:, colors], 0.0)
-        return r, J @ dv.astype(J.dtype)  # (a float32 residual of float64 values)
+        unit, P = structure()
+        # (a float32 residual of float64 values: the tangent in the residual's dtype)
+        per_class = jnp.einsum("kcj,j->kc", jnp.asarray(P, js.dtype), dv.astype(js.dtype))
+        # (sums of products, not einsum: XLA's CPU batched matmul is slow at these sizes)
+        return r, jnp.concatenate([jnp.sum(b * per_class[cls][:, None, :], axis=-1).reshape(-1)
+                                   for b, cls in unit.blocks(js)])
 
     return f
 
@@ -152,10 +178,10 @@ class GroupedDampedNewton(optx.AbstractDescent):
     """Levenberg–Marquardt's damped step (JᵀJ + λI) δ = −Jᵀr, λ = 1/step size, as optimistix's
     DampedNewtonDescent takes it, with JᵀJ and Jᵀr formed once per accepted point from the
     grouped columns (rows·g² work) instead of materializing [J; √λI] at every trial step.
-    seeds (g, n) the groups' tangents; row_class (rows,); P (classes, g, n) `selection`."""
+    seeds (g, n) the groups' tangents; units: the residual's `Units`; P (classes, g, n) `selection`."""
 
     seeds: jax.Array
-    row_class: jax.Array
+    units: Units
     P: jax.Array
 
     def init(self, y, f_info_struct):
@@ -164,9 +190,12 @@ class GroupedDampedNewton(optx.AbstractDescent):
 
     def query(self, y, f_info, state):
         js = jax.vmap(f_info.jac.mv)(self.seeds.astype(y.dtype)).T  # (rows, g)
-        k = self.P.shape[0]
-        blocks = jax.ops.segment_sum(js[:, :, None] * js[:, None, :], self.row_class, k)
-        proj = jax.ops.segment_sum(js * f_info.residual[:, None], self.row_class, k)
+        k, g = self.P.shape[:2]
+        blocks, proj = jnp.zeros((k, g, g), js.dtype), jnp.zeros((k, g), js.dtype)
+        for (b, cls), (res, _) in zip(self.units.blocks(js), self.units.blocks(f_info.residual)):
+            # a unit's rows first (a small matmul each), then one scatter per unit
+            blocks += jax.ops.segment_sum(jnp.sum(b[..., :, None] * b[..., None, :], axis=1), cls, k)
+            proj += jax.ops.segment_sum(jnp.sum(b * res[..., None], axis=1), cls, k)
         P = self.P.astype(y.dtype)
         gram = jnp.einsum("kab,kaj,kbl->jl", blocks, P, P)
         return _GroupedState(gram, jnp.einsum("ka,kaj->j", proj, P))

@@ -114,8 +114,8 @@ def test_grouped_normal_equations_equal_jtj(case):
         r, lin = jax.linearize(lambda v: rows(config, v, data), values)
         f_info = optx.FunctionInfo.ResidualJac(r, lx.FunctionLinearOperator(
             lin, jax.eval_shape(lambda: values)))
-        row_class, _, P = _structure(config, data)
-        descent = GroupedDampedNewton(jnp.asarray(seeds), row_class, jnp.asarray(P))
+        unit, P = _structure(config, data)
+        descent = GroupedDampedNewton(jnp.asarray(seeds), unit, jnp.asarray(P))
         return r, descent, descent.query(values, f_info, descent.init(values, None))
 
     r, descent, state = query(values, data)
