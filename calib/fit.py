@@ -87,8 +87,12 @@ def _rows(config: Config, values: jax.Array, data) -> jax.Array:
 
 
 def _jacobian(config: Config, values: jax.Array, data) -> jax.Array:
-    """(rows, n) ∂rows/∂values by forward mode (n is small, rows large)."""
-    return jax.jacfwd(rows, argnums=1)(config, values, data)
+    """(rows, n) ∂rows/∂values by forward mode (n is small, rows large): from the grouped
+    columns where config.colors is set."""
+    if config.colors is None:
+        return jax.jacfwd(rows, argnums=1)(config, values, data)
+    return grouping.expand(lambda v: _rows(config, v, data), config.colors,
+                           lambda: _structure(config, data), values)
 
 
 def jacobian(problem: "Problem", values) -> np.ndarray:
@@ -319,7 +323,9 @@ def _fit_program(static: tuple, u0: jax.Array, data) -> tuple:
 
     # the solver then sees columns of unit norm at the start: its damping treats a shininess
     # and a color alike
-    norms = jnp.linalg.norm(jax.jacfwd(rows_u)(u0), axis=0)
+    # (the values are elementwise in u: ∂rows/∂u = ∂rows/∂values · diag(∂values/∂u))
+    dv_du = jax.jvp(params.values, (u0,), (jnp.ones_like(u0),))[1]
+    norms = jnp.linalg.norm(_jacobian(config, params.values(u0), data) * dv_du, axis=0)
     live = norms > 1e-12 * jnp.maximum(norms.max(), 1e-300)
     scale = jnp.where(live, 1.0 / jnp.where(live, norms, 1.0), 1.0).astype(u0.dtype)
 

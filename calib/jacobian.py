@@ -18,7 +18,8 @@ which costs rows·g² instead of rows·n²: the linear algebra of a step no long
 mesh as the Jacobian's n columns would make it (`GroupedDampedNewton`, docs/benchmarks.md).
 
     colors, classes = coloring(touches(params), views, reduce)   # host, once
-    fn = grouped(fn, colors, structure)                          # fn with a JVP that uses them
+    f = grouped(fn, colors, structure)          # fn with a JVP that uses them (linearize, grad)
+    J = expand(fn, colors, structure, v)        # its (rows, n) Jacobian at v, by a gather
 """
 
 from __future__ import annotations
@@ -141,14 +142,19 @@ def seeds(colors: tuple) -> np.ndarray:
     return np.eye(colors.max() + 1)[colors].T
 
 
+def columns(fn, colors: tuple, v: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(fn(v) (rows,), J_S (rows, g)): the grouped columns, one forward-mode tangent each."""
+    return jax.vmap(lambda s: jax.jvp(fn, (v,), (s,)), out_axes=(None, 1))(
+        jnp.asarray(seeds(colors), v.dtype))
+
+
 def grouped(fn, colors: tuple, structure):
     """`fn` (n,) -> (rows,) with a JVP rule that takes one tangent per group and applies the
     grouped columns J_S (rows × g) directly: row i's entry of J dv is Σ_c J_S[i, c] dv[j_c],
     j_c the value of group c that the row's class reads (P), so neither the (rows × n)
-    Jacobian nor a dependence mask is ever formed. `jax.jacfwd`, `jax.linearize` (optimistix)
-    and `jax.grad` (by transposing J dv) all go through it.
+    Jacobian nor a dependence mask is ever formed. `jax.linearize` (optimistix) and `jax.grad`
+    (by transposing J dv) go through it; the whole Jacobian is `expand`'s.
     structure() -> (`Units`, P (classes, g, n) of `selection`)."""
-    group_tangents = seeds(colors)
 
     @jax.custom_jvp
     def f(v):
@@ -157,8 +163,7 @@ def grouped(fn, colors: tuple, structure):
     @f.defjvp
     def f_jvp(primals, tangents):
         (v,), (dv,) = primals, tangents
-        r, js = jax.vmap(lambda s: jax.jvp(fn, (v,), (s,)), out_axes=(None, 1))(
-            jnp.asarray(group_tangents, v.dtype))
+        r, js = columns(fn, colors, v)
         unit, P = structure()
         # (a float32 residual of float64 values: the tangent in the residual's dtype)
         per_class = jnp.einsum("kcj,j->kc", jnp.asarray(P, js.dtype), dv.astype(js.dtype))
@@ -167,6 +172,17 @@ def grouped(fn, colors: tuple, structure):
                                    for b, cls in unit.blocks(js)])
 
     return f
+
+
+def expand(fn, colors: tuple, structure, v: jax.Array) -> jax.Array:
+    """(rows, n) the whole Jacobian of `fn` at v from its grouped columns: J[i, j] is J_S[i, c_j]
+    where row i's class reads value j, else 0 (a gather, rows·n work; `jax.jacfwd` through
+    `grouped` would take rows·g·n)."""
+    js = columns(fn, colors, v)[1][:, np.asarray(colors)]
+    unit, P = structure()
+    reads = jnp.asarray(np.asarray(P).any(axis=1), js.dtype)  # (classes, n)
+    return jnp.concatenate([(b * reads[cls][:, None, :]).reshape(-1, js.shape[1])
+                            for b, cls in unit.blocks(js)])
 
 
 class _GroupedState(eqx.Module):

@@ -30,9 +30,11 @@ def scene(doc, size=(96, 72), **extra):
 
 
 def jacobians(problem, values):
+    """(grouped: `expand`'s gather, plain forward mode, jax.jacfwd through the grouped JVP)."""
     x, data = jnp.asarray(values, problem.dtype), problem.data
+    through_jvp = jax.jit(jax.jacfwd(rows, argnums=1), static_argnums=0)(problem.config, x, data)
     return [np.asarray(jax.jit(_jacobian, static_argnums=0)(p.config, x, data))
-            for p in (problem, plain(problem))]
+            for p in (problem, plain(problem))] + [np.asarray(through_jvp)]
 
 
 CASES = {  # free values, tie, reduce, shade model
@@ -54,9 +56,10 @@ def test_grouped_jacobian_equals_forward_mode(case, tmp_path):
     rng = np.random.default_rng(1)
     start = problem.params.start_values()
     values = np.clip(start + rng.uniform(0.05, 0.3, start.shape), 0.01, 0.95)
-    grouped, reference = jacobians(problem, values)
+    grouped, reference, through_jvp = jacobians(problem, values)
     assert np.abs(reference).max() > 0
     np.testing.assert_allclose(grouped, reference, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(through_jvp, reference, rtol=1e-12, atol=1e-14)
 
 
 def test_groups_of_the_thesis_frame():
