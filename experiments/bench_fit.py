@@ -199,6 +199,39 @@ def interleaved(fns: dict, repeat: int) -> dict:
     return out
 
 
+def per_iteration_of(case, name: str, small: int, large: int, repeat: int) -> dict:
+    """Section (3): ms per reduced LM step at the smallest and largest size, grouped (the
+    default) and plain forward mode with optimistix's own LM step, interleaved."""
+    pair = {z: case(name, z) for z in (small, large)}
+    t = interleaved({(z, g): (lambda c=c, g=g: step_ms(c, c.problem(grouped=g)))
+                     for z, c in pair.items() for g in (True, False)}, repeat)
+    jac = interleaved({(z, g): (lambda c=c, g=g: kernel_ms(c.problem(grouped=g), c.start))
+                       for z, c in pair.items() for g in (True, False)}, repeat)
+    med = {k: statistics.median(v) for k, v in t.items()}
+    least = {k: min(v) for k, v in t.items()}
+    per = lambda d, g: {z: d[z, g] for z in (small, large)}
+    config = pair[small].problem().config
+    e = {"sizes": [small, large], "ms_per_step": per(med, True),
+         "ms_per_step_all": per(t, True), "ratio": med[large, True] / med[small, True],
+         "ms_per_step_min": per(least, True),
+         "ratio_of_minima": least[large, True] / least[small, True],
+         "jacobian_ms": {z: statistics.median(jac[z, True]) for z in (small, large)},
+         "values": len(config.touch),
+         "groups": len(config.touch) if config.colors is None else max(config.colors) + 1,
+         "plain": {"ms_per_step": per(med, False), "ms_per_step_all": per(t, False),
+                   "ratio": med[large, False] / med[small, False],
+                   "jacobian_ms": {z: statistics.median(jac[z, False]) for z in (small, large)}},
+         "triangles": {z: int(np.asarray(c.problem().views[0].A).shape[0]) for z, c in pair.items()},
+         "vertices": {z: len(c.problem().views[0].geometry.eye_positions) for z, c in pair.items()},
+         "fragments": {z: len(c.problem().views[0].sel) for z, c in pair.items()}}
+    print(f"  {name}: {med[small, True]:.2f} ms/step at {small}², {med[large, True]:.2f} at "
+          f"{large}², ratio {e['ratio']:.2f} (plain: {med[small, False]:.2f}, "
+          f"{med[large, False]:.2f}, ratio {e['plain']['ratio']:.2f}); Jacobian "
+          f"{e['jacobian_ms'][small]:.2f} vs {e['jacobian_ms'][large]:.2f} ms; "
+          f"triangles {e['triangles']}", flush=True)
+    return e
+
+
 # ------------------------------------------------------------------ finite differences on Mesa
 class _OutOfTime(Exception):
     pass
@@ -443,6 +476,9 @@ def main(argv=None) -> int:
     ap.add_argument("--fd-only", action="store_true",
                     help="only the thesis FD run with --diff-step at --fd-size for --fd-budget "
                          "seconds (inf: to its end), added to --out as 'fd_long'")
+    ap.add_argument("--per-iteration-only", action="store_true",
+                    help="only section (3) at the smallest and largest --sizes; it replaces "
+                         "'per_iteration' in --out (the run's command and load go with it)")
     ap.add_argument("--out", type=Path, default=None, help="JSON (default docs/bench_fit.json)")
     ap.add_argument("--plot", type=Path, default=None, help="PNG (default docs/bench_fit.png)")
     a = ap.parse_args(argv)
@@ -481,6 +517,15 @@ def main(argv=None) -> int:
 
     rows = []
     small, large = min(a.sizes), max(a.sizes)
+    if a.per_iteration_only:
+        result = json.loads(a.out.read_text())
+        result["per_iteration"] = {name: per_iteration_of(case, name, small, large, a.repeat)
+                                   for name in SCENES}
+        result["per_iteration_run"] = {
+            "command": "python experiments/bench_fit.py " + " ".join(argv or sys.argv[1:]),
+            "loadavg_start": load0, "loadavg_end": os.getloadavg()}
+        a.out.write_text(json.dumps(result, indent=1) + "\n")
+        return 0
     print("(1) grid: every solver, dtype and residual", flush=True)
     for name in SCENES:
         for solver in solvers:
@@ -495,39 +540,7 @@ def main(argv=None) -> int:
                 if reduce or size <= a.full_max:
                     rows.append(fit_row(case(name, size), solver, dtype, reduce))
     print("(3) per-iteration time, reduced LM, smallest vs largest size", flush=True)
-    per_iteration = {}
-    for name in SCENES:
-        pair = {z: case(name, z) for z in (small, large)}
-        # grouped (the default) and plain forward mode with optimistix's own LM step, interleaved
-        t = interleaved({(z, g): (lambda c=c, g=g: step_ms(c, c.problem(grouped=g)))
-                         for z, c in pair.items() for g in (True, False)}, a.repeat)
-        jac = interleaved({(z, g): (lambda c=c, g=g: kernel_ms(c.problem(grouped=g), c.start))
-                           for z, c in pair.items() for g in (True, False)}, a.repeat)
-        med = {k: statistics.median(v) for k, v in t.items()}
-        least = {k: min(v) for k, v in t.items()}
-        per = lambda d, g: {z: d[z, g] for z in (small, large)}
-        config = pair[small].problem().config
-        per_iteration[name] = {
-            "sizes": [small, large], "ms_per_step": per(med, True),
-            "ms_per_step_all": per(t, True), "ratio": med[large, True] / med[small, True],
-            "ms_per_step_min": per(least, True),
-            "ratio_of_minima": least[large, True] / least[small, True],
-            "jacobian_ms": {z: statistics.median(jac[z, True]) for z in (small, large)},
-            "values": len(config.touch),
-            "groups": len(config.touch) if config.colors is None else max(config.colors) + 1,
-            "plain": {"ms_per_step": per(med, False), "ms_per_step_all": per(t, False),
-                      "ratio": med[large, False] / med[small, False],
-                      "jacobian_ms": {z: statistics.median(jac[z, False]) for z in (small, large)}},
-            "triangles": {z: int(np.asarray(c.problem().views[0].A).shape[0]) for z, c in pair.items()},
-            "vertices": {z: len(c.problem().views[0].geometry.eye_positions)
-                         for z, c in pair.items()},
-            "fragments": {z: len(c.problem().views[0].sel) for z, c in pair.items()}}
-        e = per_iteration[name]
-        print(f"  {name}: {med[small, True]:.2f} ms/step at {small}², {med[large, True]:.2f} at "
-              f"{large}², ratio {e['ratio']:.2f} (plain: {med[small, False]:.2f}, "
-              f"{med[large, False]:.2f}, ratio {e['plain']['ratio']:.2f}); Jacobian "
-              f"{e['jacobian_ms'][small]:.2f} vs {e['jacobian_ms'][large]:.2f} ms; "
-              f"triangles {e['triangles']}", flush=True)
+    per_iteration = {name: per_iteration_of(case, name, small, large, a.repeat) for name in SCENES}
     print("(4) specialization on the thesis rig", flush=True)
     special = []
     for size, reduce in ((a.cli_size, True), (small, False)):
