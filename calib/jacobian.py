@@ -194,7 +194,8 @@ class GroupedDampedNewton(optx.AbstractDescent):
     """Levenberg–Marquardt's damped step (JᵀJ + λI) δ = −Jᵀr, λ = 1/step size, as optimistix's
     DampedNewtonDescent takes it, with JᵀJ and Jᵀr formed once per accepted point from the
     grouped columns (rows·g² work) instead of materializing [J; √λI] at every trial step.
-    seeds (g, n) the groups' tangents; units: the residual's `Units`; P (classes, g, n) `selection`."""
+    seeds (g, n) the groups' tangents; units: the residual's `Units`; P (classes, g, n)
+    `selection`."""
 
     seeds: jax.Array
     units: Units
@@ -209,8 +210,9 @@ class GroupedDampedNewton(optx.AbstractDescent):
         k, g = self.P.shape[:2]
         blocks, proj = jnp.zeros((k, g, g), js.dtype), jnp.zeros((k, g), js.dtype)
         for (b, cls), (res, _) in zip(self.units.blocks(js), self.units.blocks(f_info.residual)):
-            # a unit's rows first (a small matmul each), then one scatter per unit
-            blocks += jax.ops.segment_sum(jnp.sum(b[..., :, None] * b[..., None, :], axis=1), cls, k)
+            # each unit's rows summed first, then one scatter of units into classes
+            outer = jnp.sum(b[..., :, None] * b[..., None, :], axis=1)  # (units, g, g)
+            blocks += jax.ops.segment_sum(outer, cls, k)
             proj += jax.ops.segment_sum(jnp.sum(b * res[..., None], axis=1), cls, k)
         P = self.P.astype(y.dtype)
         gram = jnp.einsum("kab,kaj,kbl->jl", blocks, P, P)
