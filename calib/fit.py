@@ -57,13 +57,15 @@ class Config:
     classes: tuple = ()
 
 
-def rows(config: Config, values: jax.Array, data) -> jax.Array:
+def rows(config: Config, values: jax.Array, data, structure=None) -> jax.Array:
     """The residual vector for physical `values` (n,); data = (views, base State, prior).
-    Its derivatives come from config.colors' grouped tangents (calib.jacobian) where set."""
+    Its derivatives come from config.colors' grouped tangents (calib.jacobian) where set;
+    structure: `_structure(config, data)` computed once by the caller (a solve, outside its
+    loop), else computed where a derivative needs it."""
     if config.colors is None:
         return _rows(config, values, data)
     return grouping.grouped(lambda v: _rows(config, v, data), config.colors,
-                            lambda: _structure(config, data))(values)
+                            _lazy(config, data, structure))(values)
 
 
 def _structure(config: Config, data) -> tuple:
@@ -72,6 +74,11 @@ def _structure(config: Config, data) -> tuple:
     n_prior = 0 if prior is None else len(prior[0])
     P = grouping.selection(config.touch, config.colors, config.classes, n_prior)
     return grouping.units(config.classes, views, config.reduce, n_prior), P
+
+
+def _lazy(config: Config, data, structure):
+    """() -> structure, computing `_structure` only when called, where none was given."""
+    return (lambda: _structure(config, data)) if structure is None else (lambda: structure)
 
 
 def _rows(config: Config, values: jax.Array, data) -> jax.Array:
@@ -86,13 +93,13 @@ def _rows(config: Config, values: jax.Array, data) -> jax.Array:
     return jnp.concatenate(parts)
 
 
-def _jacobian(config: Config, values: jax.Array, data) -> jax.Array:
+def _jacobian(config: Config, values: jax.Array, data, structure=None) -> jax.Array:
     """(rows, n) ∂rows/∂values by forward mode (n is small, rows large): from the grouped
-    columns where config.colors is set."""
+    columns where config.colors is set (structure as in `rows`)."""
     if config.colors is None:
         return jax.jacfwd(rows, argnums=1)(config, values, data)
     return grouping.expand(lambda v: _rows(config, v, data), config.colors,
-                           lambda: _structure(config, data), values)
+                           _lazy(config, data, structure), values)
 
 
 def jacobian(problem: "Problem", values) -> np.ndarray:
@@ -317,15 +324,17 @@ def _fit_program(static: tuple, u0: jax.Array, data) -> tuple:
     RESULT_NAMES; len = failed), steps, Σr² at the end, Σr² at the start)."""
     config, solver, max_steps, rtol, atol, progress = static
     params = Params(data[1], config.groups)
+    # the rows' classes (from data only) once, not at every linearization inside the loop
+    structure = None if config.colors is None else _structure(config, data)
 
     def rows_u(u):
-        return rows(config, params.values(u), data)
+        return rows(config, params.values(u), data, structure)
 
     # the solver then sees columns of unit norm at the start: its damping treats a shininess
     # and a color alike
     # (the values are elementwise in u: ∂rows/∂u = ∂rows/∂values · diag(∂values/∂u))
     dv_du = jax.jvp(params.values, (u0,), (jnp.ones_like(u0),))[1]
-    norms = jnp.linalg.norm(_jacobian(config, params.values(u0), data) * dv_du, axis=0)
+    norms = jnp.linalg.norm(_jacobian(config, params.values(u0), data, structure) * dv_du, axis=0)
     live = norms > 1e-12 * jnp.maximum(norms.max(), 1e-300)
     scale = jnp.where(live, 1.0 / jnp.where(live, norms, 1.0), 1.0).astype(u0.dtype)
 
@@ -336,8 +345,8 @@ def _fit_program(static: tuple, u0: jax.Array, data) -> tuple:
         return r
 
     descent = None
-    if solver == "lm" and config.colors is not None:  # LM's JᵀJ from the grouped columns
-        unit, P = _structure(config, data)
+    if solver == "lm" and structure is not None:  # LM's JᵀJ from the grouped columns
+        unit, P = structure
         descent = grouping.GroupedDampedNewton(jnp.asarray(grouping.seeds(config.colors)),
                                                unit, jnp.asarray(P))
     sol = optx.least_squares(fn, method(solver, rtol, atol, descent), u0 / scale,

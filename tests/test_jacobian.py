@@ -46,7 +46,7 @@ CASES = {  # free values, tie, reduce, shade model
 
 
 @pytest.mark.parametrize("case", CASES)
-def test_grouped_jacobian_equals_forward_mode(case, tmp_path):
+def test_grouped_jacobian_equals_forward_mode(case):
     free, tie, reduce, shade = CASES[case]
     truth = scene({**FRAME, "render": {"shade_model": shade}})
     target = np.asarray(render(truth))
