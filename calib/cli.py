@@ -1,10 +1,23 @@
-"""The `calib` command: render, fit and export scene files (DESIGN.md, "The command line")."""
+"""The `calib` command: render, fit and export scene files.
+
+    calib render SCENE.toml -o OUT.png [--view N] [--backend model|opengl]
+    calib fit SCENE.toml [--target IMG.png] [--free PATTERN]... [--tie PATTERN]... -o FITTED.toml [--report REPORT.json]
+    calib export SCENE.toml --format c|toml|json|csv|md -o FILE [--force]
+
+Every expected failure (a bad scene, target, pattern or output) is one line on stderr naming
+the file and key, exit status 2; an unexpected one is one line too, exit status 1, with the
+traceback under `--debug` or CALIB_DEBUG=1. Nothing is written unless the command succeeds
+(a fit that does not converge still writes its --report), and no output may be one of the
+command's inputs.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
+import warnings
 from pathlib import Path
 
 
@@ -18,9 +31,13 @@ def _jax_cache() -> None:
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
 
 
+class UsageError(ValueError):
+    """A command-line argument out of its range."""
+
+
 def _view(scene, view: int) -> int:
     if not 0 <= view < len(scene.views):
-        raise ValueError(f"--view {view}: the scene has {len(scene.views)} view(s), "
+        raise UsageError(f"--view {view}: the scene has {len(scene.views)} view(s), "
                          f"valid: 0..{len(scene.views) - 1}")
     return view
 
@@ -28,9 +45,10 @@ def _view(scene, view: int) -> int:
 def cmd_render(args) -> int:
     from model import load_scene, render, to_uint8
 
-    from .io import write_png
+    from .tables.io import check_outputs, write_png
 
     scene = load_scene(args.scene)
+    check_outputs({"-o": args.output}, scene.inputs)
     view = _view(scene, args.view)
     if args.backend == "opengl":
         from model.opengl import render_gl
@@ -44,25 +62,26 @@ def cmd_render(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from .export import export
+    from model import load_scene
 
+    from .tables.export import export
+    from .tables.io import check_outputs
+
+    check_outputs({"-o": args.output}, load_scene(args.scene).inputs)
     path = export(args.scene, args.format, args.output, force=args.force, view=args.view)
     print(f"wrote {path} ({args.format} parameter table of {args.scene}, view {args.view})")
     return 0
 
 
-DEFAULT_FREE = ("materials.*.ambient", "materials.*.diffuse", "materials.*.specular",
-                "materials.*.shininess")
-
-
 def _table(rep: dict) -> str:
     """The fitted parameter table, as a person reads it."""
+    from .problem.paths import ParamPath
+
     lines = [f"{'parameter':44s} {'value':>9s} {'± s.e.':>9s}   95% interval"]
     for label, e in rep["parameters"].items():
-        comps = "rgb" if len(e["value"]) == 3 and label.split(".")[-1].rstrip(")") in (
-            "ambient", "diffuse", "specular", "emission") else "xyz"
+        letters = ParamPath.parse(e["paths"][0]).field.component_names()
         for i, v in enumerate(e["value"]):
-            name = label if len(e["value"]) == 1 else f"{label}[{comps[i]}]"
+            name = label if len(e["value"]) == 1 else f"{label}[{letters[i]}]"
             if e["identified"][i] and e["stderr"][i] is not None:
                 se = f"{e['stderr'][i]:9.4f}"
                 ci = f"[{e['ci_low'][i]:.4f}, {e['ci_high'][i]:.4f}]"
@@ -72,106 +91,136 @@ def _table(rep: dict) -> str:
     return "\n".join(lines)
 
 
-def cmd_fit(args) -> int:
-    import warnings
+def _errors(e: dict) -> str:
+    return (f"RMSE {e['rmse_255']:.2f}/255, ΔE00 mean {e['delta_e_mean']:.2f} (95th pct "
+            f"{e['delta_e_p95']:.2f}), SSIM {e['ssim']:.4f}")
 
+
+def _print_fit(result, rep: dict) -> None:
+    from .results.outliers import MAX_FRACTION
+
+    sol = result.solution
+    print(_table(rep))
+    errs = rep["image_errors"]
+    print(f"\nsolver {sol.solver}: {sol.status} after {sol.steps} steps; compile "
+          f"{sol.compile_s:.1f} s, run {sol.run_s:.1f} s")
+    print(f"image: {_errors(errs)}, saturated {errs['saturated_target']:.1%} of target channels")
+    for i, e in result.holdout.items():
+        print(f"held-out view {i}: {_errors(e)}")
+    o = result.outliers
+    if o is not None and o.pixels:
+        what = (f"left out {o.pixels} pixels" if o.excluded else
+                f"kept {o.pixels} pixels (more than {MAX_FRACTION:.0%}: the scene, not "
+                "some pixels, differs from the target)")
+        print(f"outliers: {what} that the fit cannot explain (error > "
+              f"{255 * o.threshold:.1f}/255, {o.fraction:.2%} of the counted "
+              "pixels); --residual-image shows where, --keep-outliers keeps them")
+    for combo in rep["unidentified"]:
+        terms = " ".join(f"{c:+.2f}·{n}" for n, c in combo["combination"])
+        print(f"not identifiable (the images cannot tell apart): {terms}")
+    for name in rep["flat_profile"]:
+        print(f"not identified: {name} (the cost is flat along it within the noise: a "
+              "highlight no vertex sees; subdivide the mesh, or hold it)")
+    for name in rep["no_effect"]:
+        print(f"no effect on the images: {name}")
+
+
+def cmd_fit(args) -> int:
     import jax.numpy as jnp
     from tqdm import tqdm
 
     from model import load_scene
 
-    from .diagnose import diagnose
-    from .fit import FitWarning, setup, solve
-    from .init import initial_values
-    from .io import atomic_write
-    from .outliers import MAX_FRACTION, find, refit
-    from .report import fitted_scene_text, report, write_report
+    from .fit import fit
+    from .problem.params import DEFAULT_FREE
+    from .problem.problem import FitWarning
+    from .results.record import fitted_scene_text, report, write_report
+    from .tables.io import atomic_write, check_outputs
 
     scene = load_scene(args.scene)
-    targets = None if args.target is None else [args.target]
-    prior = None
-    if args.prior == "thesis":
-        from .presets import thesis_prior
-
-        prior = thesis_prior(scene)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", FitWarning)
-        problem = setup(scene, args.free or list(DEFAULT_FREE), args.tie, targets=targets,
-                        loss=args.loss, reduce=None if not args.full else False,
-                        dtype=jnp.float32 if args.float32 else jnp.float64, prior=prior,
-                        prior_weight=args.prior_weight)
-    for w in caught:
-        print(f"calib fit: warning: {w.message}", file=sys.stderr)
-    start = None if args.no_init else initial_values(problem)
-    bar = tqdm(total=None, desc="fit", unit=" evals", disable=args.quiet or None,
-               leave=False)
+    outputs = {"-o": args.output, "--report": args.report,
+               "--residual-image": args.residual_image, "--convergence-plot": args.convergence_plot}
+    check_outputs(outputs, scene.inputs + ((args.target,) if args.target else ()))
+    bar = tqdm(total=None, desc="fit", unit=" evals", disable=args.quiet or None, leave=False)
     # a progress callback is a host callback in the compiled solve, which then cannot come
     # from the cache: pass one only when a bar shows or the convergence plot needs the costs
     show = not bar.disable or args.convergence_plot
     progress = (lambda c: (bar.update(1), bar.set_postfix(cost=f"{c:.4g}"))) if show else None
-    result = solve(problem, args.solver, args.max_steps, start=start, progress=progress)
-    outliers = None
-    if result.success and not args.keep_outliers:
-        outliers = find(result)
-        result = refit(result, outliers, start, max_steps=args.max_steps, progress=progress)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FitWarning)
+        result = fit(scene, args.free or DEFAULT_FREE, args.tie,
+                     targets=None if args.target is None else [args.target], loss=args.loss,
+                     full=args.full, dtype=jnp.float32 if args.float32 else jnp.float64,
+                     prior=args.prior, prior_weight=args.prior_weight, solver=args.solver,
+                     max_steps=args.max_steps, start=not args.no_init,
+                     outliers=not args.keep_outliers, progress=progress)
     bar.close()
-    diag = diagnose(result)
-    target_files = [v.target for v in scene.views if v.target is not None] if targets is None \
-        else targets
-    rep = report(result, diag, args.scene, target_files)
-    if outliers is not None:
-        rep["outliers"] = {"pixels": outliers.pixels, "fraction": outliers.fraction,
-                           "threshold_255": 255 * outliers.threshold,
-                           "excluded": outliers.excluded}
+    for w in caught:
+        if issubclass(w.category, FitWarning):
+            print(f"calib fit: warning: {w.message}", file=sys.stderr)
+    rep = report(result)
+    _print_fit(result, rep)
     if args.report:
         write_report(args.report, rep)
     if args.residual_image or args.convergence_plot:
-        from .plots import convergence_plot, residual_image
+        from .results.plots import convergence_plot, residual_image
 
         if args.residual_image:
             residual_image(result, args.residual_image)
         if args.convergence_plot:
-            convergence_plot(result, args.convergence_plot)
-    print(_table(rep))
-    errs = rep["image_errors"]
-    print(f"\nsolver {result.solver}: {result.status} after {result.steps} steps; compile "
-          f"{result.compile_s:.1f} s, run {result.run_s:.1f} s")
-    print(f"image: RMSE {errs['rmse_255']:.2f}/255, ΔE00 mean {errs['delta_e_mean']:.2f} "
-          f"(95th pct {errs['delta_e_p95']:.2f}), SSIM {errs['ssim']:.4f}, saturated "
-          f"{errs['saturated_target']:.1%} of target channels")
-    if outliers is not None and outliers.pixels:
-        what = (f"left out {outliers.pixels} pixels" if outliers.excluded else
-                f"kept {outliers.pixels} pixels (more than {MAX_FRACTION:.0%}: the scene, not "
-                "some pixels, differs from the target)")
-        print(f"outliers: {what} that the fit cannot explain (error > "
-              f"{255 * outliers.threshold:.1f}/255, {outliers.fraction:.2%} of the counted "
-              "pixels); --residual-image shows where, --keep-outliers keeps them")
-    for combo in rep["unidentified"]:
-        terms = " ".join(f"{c:+.2f}·{n}" for n, c in combo["combination"])
-        print(f"not identifiable (the images cannot tell apart): {terms}")
-    for name in rep["no_effect"]:
-        print(f"no effect on the images: {name}")
+            convergence_plot(result.solution, args.convergence_plot)
     if not result.success:
-        print(f"calib fit: error: the solver did not converge ({result.status}); "
+        print(f"calib fit: error: the solver did not converge ({result.solution.status}); "
               f"{args.output} not written" + (f", see {args.report}" if args.report else ""),
               file=sys.stderr)
         return 1
-    atomic_write(args.output, fitted_scene_text(args.scene, args.output, result, rep))
+    atomic_write(args.output, fitted_scene_text(result, args.output))
     print(f"wrote {args.output}" + (f" and {args.report}" if args.report else ""))
     return 0
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be at least 1")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number > 0")
+    return value
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):
+        """A usage error as one line (argparse prints the usage too)."""
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="calib", description=__doc__)
-    sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("render", help="render a scene file to PNG")
+    p = _Parser(prog="calib", description="Render, fit and export OpenGL light and material "
+                "constants of scene files.")
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true",
+                        help="show the traceback of an internal error")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    r = sub.add_parser("render", help="render a scene file to PNG", parents=[common])
     r.add_argument("scene", type=Path)
     r.add_argument("-o", "--output", type=Path, required=True)
     r.add_argument("--view", type=int, default=0)
     r.add_argument("--backend", choices=("model", "opengl"), default="model",
                    help="the JAX model (default) or real OpenGL through OSMesa")
     r.set_defaults(run=cmd_render)
-    f = sub.add_parser("fit", help="fit free constants of a scene to its target image(s)")
+    f = sub.add_parser("fit", help="fit free constants of a scene to its target image(s)",
+                       parents=[common])
     f.add_argument("scene", type=Path)
     f.add_argument("--target", type=Path, help="target image of a one-view scene")
     f.add_argument("--free", action="append", default=[], metavar="PATTERN",
@@ -186,20 +235,20 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("--full", action="store_true",
                    help="per-pixel residual instead of the exact per-triangle reduction")
     f.add_argument("--float32", action="store_true", help="fit in float32 (default float64)")
-    f.add_argument("--max-steps", type=int, default=200)
+    f.add_argument("--max-steps", type=_positive_int, default=200)
     f.add_argument("--prior", choices=("thesis",),
                    help="pull values toward the thesis' constants (fixes a gauge)")
-    f.add_argument("--prior-weight", type=float, default=1e-2)
+    f.add_argument("--prior-weight", type=_positive_float, default=1e-2)
     f.add_argument("--no-init", action="store_true",
                    help="start from the scene's values as they are (no shininess scan)")
     f.add_argument("--keep-outliers", action="store_true",
-                   help="no refit without the pixels the fit cannot explain (calib.outliers)")
+                   help="no refit without the pixels the fit cannot explain")
     f.add_argument("--residual-image", type=Path, help="PNG of target, fit and residual")
     f.add_argument("--convergence-plot", type=Path, help="PNG of the cost per evaluation")
     f.add_argument("--quiet", action="store_true", help="no progress display")
     f.set_defaults(run=cmd_fit)
     e = sub.add_parser("export", help="write a scene's (fitted) constants as a parameter table",
-                       description="Export the lights, materials and light model of a scene "
+                       parents=[common], description="Export the lights, materials and light model of a scene "
                        "file (fitted or not) as a C header, TOML, JSON, CSV or Markdown table.")
     e.add_argument("scene", type=Path)
     e.add_argument("--format", choices=("c", "toml", "json", "csv", "md"), required=True)
@@ -211,18 +260,43 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def expected_errors() -> tuple:
+    """The error types a user's input can cause: each says what is wrong in one line."""
+    from model import CameraError, MeshError, PresetError, SceneError, StateError
+
+    from .problem import FitError, ParamError, PathError
+    from .solve import SolveError
+    from .tables import TableError
+    from .tables.io import OutputError
+
+    return (SceneError, StateError, MeshError, CameraError, PresetError, FitError, ParamError,
+            PathError, SolveError, TableError, OutputError, UsageError)
+
+
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
-    _jax_cache()
-    from model import CameraError, MeshError, SceneError, StateError
-
-    from .io import OutputError
-
+    debug = args.debug or os.environ.get("CALIB_DEBUG", "") not in ("", "0")
+    where = f"calib {args.command}"
     try:
+        _jax_cache()
         return args.run(args)
-    except (SceneError, StateError, MeshError, CameraError, OutputError, ValueError) as e:
-        print(f"calib {args.command}: error: {e}", file=sys.stderr)
-        return 2
+    except KeyboardInterrupt:
+        print(f"{where}: interrupted; nothing written", file=sys.stderr)
+        return 130
+    except Exception as e:  # noqa: BLE001  (the one guard: every failure is one line)
+        if debug:
+            raise
+        line = " ".join(str(e).split()) or type(e).__name__
+        if isinstance(e, expected_errors()):
+            print(f"{where}: error: {line}", file=sys.stderr)
+            return 2
+        if isinstance(e, MemoryError):
+            print(f"{where}: error: out of memory ({line}); try a smaller viewport or mesh",
+                  file=sys.stderr)
+            return 1
+        print(f"{where}: internal error: {type(e).__name__}: {line} (run with --debug or "
+              "CALIB_DEBUG=1 for the traceback)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

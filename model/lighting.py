@@ -1,4 +1,4 @@
-"""OpenGL's fixed-function lighting equation per vertex, in eye space (GL_LIGHTING.md).
+"""OpenGL's fixed-function lighting equation per vertex, in eye space (docs/opengl.md).
 
     c = e_m + a_m * a_global
         + Σ_i att_i · spot_i · [ a_m * a_i + (n⊙VP_i) d_m * d_i + f_i (n⊙h_i)^s_m  s_m * s_i ]
@@ -130,24 +130,56 @@ def shade_vertices(key: LightingKey, lighting: Lighting, eye_positions: jax.Arra
 
     eye_positions, eye_normals: (V, 3) eye space (normals need not be unit); material: (V,) int
     index into `material_names` (names of `lighting.materials`: a pytree dict does not keep
-    its order, so the mesh's order is passed explicitly); modelview: (4, 4) viewing matrix for world-frame lights.
-    Returns (front (V, 3), back (V, 3) or None): back is lit with −n and the back material,
-    computed only with two-sided lighting."""
+    its order, so the mesh's order is passed explicitly); modelview: (4, 4) viewing matrix for
+    world-frame lights. Returns (front (V, 3), back (V, 3) or None): back is lit with −n and
+    the back material, computed only with two-sided lighting."""
+    sides = (False, True) if key.two_side else (False,)
+    out = _shade(key, lighting, eye_positions, eye_normals, material, modelview,
+                 material_names, sides)
+    return out[0], (out[1] if key.two_side else None)
+
+
+def shade_points(key: LightingKey, lighting: Lighting, eye_positions: jax.Array,
+                 eye_normals: jax.Array, material: jax.Array, modelview: np.ndarray,
+                 material_names: tuple[str, ...], back: jax.Array | None = None) -> jax.Array:
+    """Clamped (V, 3) colors of points each lit on one side: `back` (V,) bool chooses −n and
+    the back material per point (two-sided lighting of the faces the points lie on), None the
+    front side for all. Per-fragment lighting uses it; arguments as for `shade_vertices`."""
+    side = jnp.asarray(back, bool) if back is not None and key.two_side else False
+    return _shade(key, lighting, eye_positions, eye_normals, material, modelview,
+                  material_names, (side,))[0]
+
+
+def _shade(key, lighting, eye_positions, eye_normals, material, modelview, material_names,
+           sides: tuple) -> list[jax.Array]:
+    """One clamped (V, 3) color per side in `sides`: False (front), True (back) or a (V,)
+    bool array (back where True). What does not depend on the side (each light's direction,
+    attenuation, spot factor, n·VP and n·h) is computed once."""
     dtype = eye_positions.dtype
     mats = [lighting.materials[n] for n in material_names]
 
-    def gather(field, back):
-        table = jnp.stack([getattr(m.back_or_front if back else m, field) for m in mats])
-        return table.astype(dtype)[material]
+    def table(field, rear):
+        return jnp.stack([getattr(m.back_or_front if rear else m, field) for m in mats]
+                         ).astype(dtype)[material]
+
+    def gather(field, side):
+        if isinstance(side, bool):
+            return table(field, side)
+        rear, front = table(field, True), table(field, False)
+        return jnp.where(jnp.asarray(side).reshape((-1,) + (1,) * (front.ndim - 1)), rear, front)
+
+    def sign(side):
+        return (-1.0 if side else 1.0) if isinstance(side, bool) else \
+            jnp.where(jnp.asarray(side)[:, None], -1.0, 1.0).astype(dtype)
 
     n, _ = _normalize(eye_normals)
     if key.local_viewer:
         ve, _ = _normalize(-eye_positions)
     else:
         ve = jnp.array([0.0, 0.0, 1.0], dtype)
-    sides = (False, True) if key.two_side else (False,)
-    shin = {b: gather("shininess", b) for b in sides}
-    acc = {b: [0.0, 0.0, 0.0] for b in sides}  # A, D, S per side, each (V, 3)
+    signs = [sign(side) for side in sides]
+    shin = [gather("shininess", side).reshape(-1, 1) for side in sides]
+    acc = [[0.0, 0.0, 0.0] for _ in sides]  # A, D, S per side: light reaching each point
     for lk, light in zip(key.lights, lighting.lights):
         if lk is None:
             continue
@@ -173,19 +205,16 @@ def shade_vertices(key: LightingKey, lighting: Lighting, eye_positions: jax.Arra
         if lk.specular:
             h, _ = _normalize(vp + ve)
             ndh = jnp.sum(n * h, axis=-1, keepdims=True)
-        for b in sides:
-            sign = -1.0 if b else 1.0
-            acc[b][0] = acc[b][0] + scale * light.ambient[:3]
-            acc[b][1] = acc[b][1] + scale * jnp.maximum(sign * ndl, 0.0) * light.diffuse[:3]
+        for k, sg in enumerate(signs):
+            acc[k][0] = acc[k][0] + scale * light.ambient[:3]
+            acc[k][1] = acc[k][1] + scale * jnp.maximum(sg * ndl, 0.0) * light.diffuse[:3]
             if lk.specular:
-                facing = sign * ndl > 0
-                hl = safe_pow(jnp.maximum(sign * ndh, 0.0), shin[b][:, None])
-                acc[b][2] = acc[b][2] + scale * jnp.where(facing, hl, 0.0) * light.specular[:3]
+                hl = safe_pow(jnp.maximum(sg * ndh, 0.0), shin[k])
+                acc[k][2] = acc[k][2] + scale * jnp.where(sg * ndl > 0, hl, 0.0) * light.specular[:3]
     g = lighting.light_model.ambient[:3].astype(dtype)
     out = []
-    for b in sides:
-        a_sum, d_sum, s_sum = acc[b]
-        c = (gather("emission", b)[:, :3] + gather("ambient", b)[:, :3] * (g + a_sum)
-             + gather("diffuse", b)[:, :3] * d_sum + gather("specular", b)[:, :3] * s_sum)
+    for side, (a_sum, d_sum, s_sum) in zip(sides, acc):
+        c = (gather("emission", side)[:, :3] + gather("ambient", side)[:, :3] * (g + a_sum)
+             + gather("diffuse", side)[:, :3] * d_sum + gather("specular", side)[:, :3] * s_sum)
         out.append(materialize(jnp.clip(jnp.broadcast_to(c, eye_positions.shape), 0.0, 1.0)))
-    return out[0], (out[1] if key.two_side else None)
+    return out

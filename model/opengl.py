@@ -1,7 +1,7 @@
 """The reference renderer: real OpenGL 1.x fixed-function lighting through Mesa's OSMesa.
 
 `GLRenderer(width, height).render(scene, view, lighting)` draws `scene.mesh` with the GL state
-that GL_LIGHTING.md describes and returns the (H, W, 3) uint8 image, row 0 at the top. The mesh
+that docs/opengl.md describes and returns the (H, W, 3) uint8 image, row 0 at the top. The mesh
 is turned once into de-indexed client vertex arrays (positions, normals (N, 3) float64, in draw
 order) plus a list of draw calls per material run; each render only loads lighting, materials
 and matrices and replays the draw calls, so re-rendering with changed constants is cheap.
@@ -185,7 +185,8 @@ class GLRenderer:
             raise ValueError(f"scene is {scene.width}x{scene.height}, renderer is "
                              f"{self.width}x{self.height}")
         if scene.shade_model not in ("smooth", "flat"):
-            raise ValueError(f"shade_model = {scene.shade_model!r}; valid: 'smooth', 'flat'")
+            raise ValueError(f"shade_model = {scene.shade_model!r}: OpenGL 1.x draws 'smooth' or "
+                             "'flat'; 'phong' (per-pixel lighting) exists only in the model")
         lighting = scene.lighting_for(view) if lighting is None else lighting
         validate(lighting)
         mesh = scene.mesh

@@ -5,6 +5,11 @@
     image    = composite(colors, ...)        # (H, W, 3)
 
 Only vertices of visible triangles are lit. The framebuffer stores round(255 c).
+
+Shade models: "smooth" (Gouraud: lit at vertices, colors interpolated), "flat" (the provoking
+vertex's color) as OpenGL 1.x draws them, and "phong": the same lighting equation evaluated
+per fragment at the perspective-correct interpolation of the eye-space position and normal.
+Phong is not OpenGL 1.x; it is how shader-based renderers use these constants.
 """
 
 from __future__ import annotations
@@ -14,7 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .lighting import LightingKey, lighting_key, shade_vertices
+from .lighting import LightingKey, lighting_key, shade_points, shade_vertices
 from .raster import Fragments, clip_coordinates, composite, interpolate, rasterize
 from .scene import Scene
 from .state import Lighting
@@ -25,7 +30,8 @@ class ViewGeometry(eqx.Module):
 
     frags: fragments with vertex ids into the compact vertex set of U visible vertices;
     eye_positions, eye_normals (U, 3) float64; material (U,) int32; clip (U, 4) float64;
-    modelview (4, 4); material_names: what `material` indexes; flat_vertex (P,) compact provoking vertex per fragment, or None (smooth).
+    modelview (4, 4); material_names: what `material` indexes; flat_vertex (P,) compact
+    provoking vertex per fragment, or None (smooth, phong); phong: light per fragment.
     A pytree (arrays are leaves), so it can be passed into jitted functions as data."""
 
     frags: Fragments
@@ -37,6 +43,7 @@ class ViewGeometry(eqx.Module):
     flat_vertex: np.ndarray | None
     background: tuple[float, float, float] = eqx.field(static=True)
     material_names: tuple[str, ...] = eqx.field(static=True)
+    phong: bool = eqx.field(static=True, default=False)
 
 
 def prepare(scene: Scene, view: int = 0) -> ViewGeometry:
@@ -58,7 +65,8 @@ def prepare(scene: Scene, view: int = 0) -> ViewGeometry:
     eye = mesh.positions[used] @ mv[:3, :3].T + mv[:3, 3]
     return ViewGeometry(frags, eye, mesh.normals[used] @ normal_matrix.T,
                         mesh.material[used].astype(np.int32), clip[used], mv, flat,
-                        tuple(scene.background), tuple(mesh.material_names))
+                        tuple(scene.background), tuple(mesh.material_names),
+                        scene.shade_model == "phong")
 
 
 def vertex_colors(geometry: ViewGeometry, lighting: Lighting, key: LightingKey | None = None,
@@ -71,9 +79,25 @@ def vertex_colors(geometry: ViewGeometry, lighting: Lighting, key: LightingKey |
                           geometry.material_names)
 
 
+def fragment_colors(geometry: ViewGeometry, lighting: Lighting, frags: Fragments,
+                    key: LightingKey | None = None, dtype=jnp.float32) -> jax.Array:
+    """(P, 3) per-fragment lighting ("phong") of `frags` (the geometry's fragments or a
+    subset of them): position and normal interpolated perspective-correctly, then lit."""
+    key = lighting_key(lighting) if key is None else key
+    b = jnp.asarray(frags.bary, dtype)
+    corner = jnp.asarray(frags.vertex)
+    at = lambda x: jnp.einsum("pk,pkc->pc", b, jnp.asarray(x, dtype)[corner])
+    back = ~jnp.asarray(frags.front)[jnp.asarray(frags.tri)]
+    return shade_points(key, lighting, at(geometry.eye_positions), at(geometry.eye_normals),
+                        jnp.asarray(geometry.material)[corner[:, 0]], geometry.modelview,
+                        geometry.material_names, back)
+
+
 def shade(geometry: ViewGeometry, lighting: Lighting, key: LightingKey | None = None,
           dtype=jnp.float32) -> jax.Array:
     """(P, 3) fragment colors of `geometry` under `lighting`, computed in `dtype`."""
+    if geometry.phong:
+        return fragment_colors(geometry, lighting, geometry.frags, key, dtype)
     front, back = vertex_colors(geometry, lighting, key, dtype)
     return interpolate(front, back, geometry.frags, flat_vertex=geometry.flat_vertex)
 

@@ -10,6 +10,11 @@ view scale::
 
 All five share ambient, diffuse and specular. The thesis claims atten >= 1; the formula gives
 less than 1 for S > 1, and the project follows the formula. Positions are world-frame.
+
+`falloff = "inverse_square"` keeps the placement and colors but attenuates as physical light
+does: light k has only a quadratic term, k_q = 1 / (a_k D_k²), where D_k is its distance to C
+and a_k the thesis rule's attenuation there, so at the scene center both rigs light alike
+and away from it the light falls off as 1/d² (a point light's).
 """
 
 from __future__ import annotations
@@ -19,9 +24,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .state import Light, _f
+from .state import Light, leaves
 
 SIGNS = np.array([[1, 1, 1], [-1, -1, -1], [-1, 1, 1], [1, -1, 1], [1, 1, -1]], dtype=np.float32)
+RIG_LIGHTS = len(SIGNS)  # the rig's lights are GL_LIGHT0..4; a scene's own lights follow
 
 
 def thesis_attenuation(view_scale: jax.Array) -> jax.Array:
@@ -33,7 +39,8 @@ def thesis_attenuation(view_scale: jax.Array) -> jax.Array:
 
 class Rig(eqx.Module):
     """Shared colors (4,), placement `factors` (3,) = (1.05, 1.05, 0.85), `view_scale` () and
-    `attenuation` (): None follows the thesis rule from `view_scale`."""
+    `attenuation` (): None follows the thesis rule from `view_scale`; `falloff` "thesis" or
+    "inverse_square" (static)."""
 
     ambient: jax.Array
     diffuse: jax.Array
@@ -41,13 +48,12 @@ class Rig(eqx.Module):
     factors: jax.Array
     view_scale: jax.Array
     attenuation: jax.Array | None = None
+    falloff: str = eqx.field(static=True, default="thesis")
 
     @staticmethod
-    def make(ambient=(0.5, 0.5, 0.5, 1.0), diffuse=(0.8, 0.8, 0.8, 1.0),
-             specular=(0.3, 0.3, 0.3, 1.0), factors=(1.05, 1.05, 0.85), view_scale=1.0,
-             attenuation=None) -> "Rig":
-        return Rig(_f(ambient, (4,)), _f(diffuse, (4,)), _f(specular, (4,)), _f(factors, (3,)),
-                   _f(view_scale), None if attenuation is None else _f(attenuation))
+    def make(**values) -> "Rig":
+        """The rig with the thesis' values for every field not given (model.fields)."""
+        return Rig(**leaves("rig", values))
 
     def atten(self) -> jax.Array:
         return thesis_attenuation(self.view_scale) if self.attenuation is None else self.attenuation
@@ -65,10 +71,15 @@ class Rig(eqx.Module):
             offset = jnp.asarray(sigma * d, atten.dtype) * self.factors * dist / self.view_scale
             pos = jnp.concatenate([jnp.asarray(center, atten.dtype) + offset,
                                    jnp.ones((1,), atten.dtype)])
-            base = Light.make(k, frame="world")
+            linear = zero if k == 0 else atten
+            constant, quadratic = atten, zero
+            if self.falloff == "inverse_square":
+                reach = jnp.sqrt(jnp.sum(offset * offset))         # D_k, light k to the center
+                quadratic = (atten + linear * reach) / (reach * reach)
+                constant, linear = zero, zero
             out.append(eqx.tree_at(
-                lambda l: (l.ambient, l.diffuse, l.specular, l.position,
-                           l.constant_attenuation, l.linear_attenuation),
-                base, (self.ambient, self.diffuse, self.specular, pos, atten,
-                       zero if k == 0 else atten)))
+                lambda l: (l.ambient, l.diffuse, l.specular, l.position, l.constant_attenuation,
+                           l.linear_attenuation, l.quadratic_attenuation),
+                Light.make(k, frame="world"),
+                (self.ambient, self.diffuse, self.specular, pos, constant, linear, quadratic)))
         return tuple(out)

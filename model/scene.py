@@ -1,8 +1,13 @@
-"""The scene file (TOML, DESIGN.md) <-> model objects."""
+"""The scene file (TOML, docs/scene.md) <-> model objects.
+
+The keys of the GL tables ([light_model], [[lights]], [materials.NAME], [rig]) and their types
+come from the one table of GL values (model.fields); the others are the viewport, camera,
+render, object and view keys below. Every error names the file and the key and says what is
+valid.
+"""
 
 from __future__ import annotations
 
-import inspect
 import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -10,20 +15,30 @@ from pathlib import Path
 import numpy as np
 
 from .camera import Camera, CameraError
-from . import mesh as meshes_
+from .fields import FIELDS, MAX_LIGHTS
 from .mesh import Mesh, MeshError, merge
-from .rig import Rig
-from .state import MAX_LIGHTS, Light, Lighting, LightModel, Material, StateError, validate
+from .objects import OBJECT_KEYS, load_object
+from .presets import PresetError, preset
+from .rig import RIG_LIGHTS, Rig
+from .state import Light, Lighting, LightModel, Material, StateError, validate
+
+ENCODINGS = ("display", "linear")
 
 
 @dataclass(frozen=True)
 class View:
-    """One image to render or fit: a camera, and optionally a target image, a mask, a weight."""
+    """One image to render or fit: a camera, and optionally a target image, a mask, a weight;
+    `encoding` of the target ("display": compared as is; "linear": scene-referred radiance,
+    compared as sRGB(exposure · target)), its `exposure`, and whether it is held out of the fit
+    (`holdout`: only evaluated)."""
 
     camera: Camera
     target: Path | None = None
     mask: Path | None = None
     weight: float = 1.0
+    encoding: str = "display"
+    exposure: float = 1.0
+    holdout: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -40,11 +55,28 @@ class Scene:
     background: tuple[float, float, float] = (0.0, 0.0, 0.0)
     rig: Rig | None = None
     path: Path | None = None
+    meshes: tuple[Path, ...] = ()
+
+    @property
+    def inputs(self) -> tuple[Path, ...]:
+        """Every file the scene reads: the scene file, its OBJ meshes, targets and masks."""
+        views = tuple(p for v in self.views for p in (v.target, v.mask) if p is not None)
+        return ((self.path,) if self.path is not None else ()) + self.meshes + views
+
+    @property
+    def first_light(self) -> int:
+        """The GL index of `lighting.lights[0]`: after the rig's lights, if any."""
+        return RIG_LIGHTS if self.rig is not None else 0
 
     def lighting_for(self, view: int = 0) -> Lighting:
         """The lighting of view `view`, rig lights placed for its camera."""
         cam = self.views[view].camera
         return resolve_lighting(self.lighting, self.rig, cam.eye, cam.center)
+
+    def with_materials(self, materials: dict[str, Material]) -> "Scene":
+        """The same scene with other materials (by name)."""
+        lighting = Lighting(self.lighting.lights, materials, self.lighting.light_model)
+        return replace(self, lighting=lighting)
 
 
 def resolve_lighting(lighting: Lighting, rig: Rig | None, eye, center) -> Lighting:
@@ -61,86 +93,96 @@ class SceneError(ValueError):
     """A scene file that cannot be rendered; the message names the file, the key and why."""
 
 
-PRESETS_FILE = Path(__file__).with_name("presets.toml")
 RGBA, XYZW, XYZ = "rgba", "xyzw", "xyz"
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+COORDINATE_MAX = 1e9  # |camera and placement numbers|: keeps every matrix product finite
+
+
+def _gl_schema(kind: str) -> dict:
+    """The scene-file keys of a GL table, from model.fields."""
+    out = {}
+    for f in FIELDS[kind]:
+        out[f.name] = (f.choices if f.choices else bool if f.components == "bool" else
+                       f.components if f.components else float)
+    return out
+
+
+_CAMERA = {"projection": ("perspective", "frustum", "ortho"), "fovy": float, "aspect": float,
+           "left": float, "right": float, "bottom": float, "top": float, "near": float,
+           "far": float, "eye": XYZ, "center": XYZ, "up": XYZ}
 SCHEMA = {
     "viewport": {"width": "pos_int", "height": "pos_int"},
-    "camera": {"projection": ("perspective", "frustum", "ortho"), "fovy": float,
-               "aspect": float, "left": float, "right": float, "bottom": float, "top": float,
-               "near": float, "far": float, "eye": XYZ, "center": XYZ, "up": XYZ},
-    "light_model": {"preset": str, "ambient": RGBA, "local_viewer": bool, "two_side": bool},
-    "render": {"shade_model": ("smooth", "flat"), "background": XYZ},
-    "light": {"enabled": bool, "frame": ("world", "eye"), "ambient": RGBA, "diffuse": RGBA,
-              "specular": RGBA, "position": XYZW, "spot_direction": XYZ, "spot_exponent": float,
-              "spot_cutoff": float, "constant_attenuation": float,
-              "linear_attenuation": float, "quadratic_attenuation": float},
-    "material": {"preset": str, "ambient": RGBA, "diffuse": RGBA, "specular": RGBA,
-                 "emission": RGBA, "shininess": float, "back": dict},
-    "rig": {"preset": str, "ambient": RGBA, "diffuse": RGBA, "specular": RGBA, "factors": XYZ,
-            "view_scale": float, "attenuation": float},
-    "object": {"mesh": str, "material": str, "params": dict, "crease_angle": float,
-               "scale": float, "translate": XYZ},
-    "view": {"target": str, "mask": str, "weight": float},
+    "camera": _CAMERA,
+    "light_model": {"preset": str, **_gl_schema("light_model")},
+    "render": {"shade_model": ("smooth", "flat", "phong"), "background": XYZ},
+    "light": _gl_schema("light"),
+    "material": {"preset": str, **_gl_schema("material"), "back": dict},
+    "rig": {"preset": str, **_gl_schema("rig")},
+    "object": OBJECT_KEYS,
+    "view": {**_CAMERA, "target": str, "mask": str, "weight": float, "encoding": ENCODINGS,
+             "exposure": float, "holdout": bool},
 }
-SCHEMA["view"].update(SCHEMA["camera"])
-TOP = ("viewport", "camera", "light_model", "render", "lights", "materials", "rig", "objects",
-       "views", "fit")  # [fit]: provenance and uncertainties a fit writes; rendering ignores it
+TOP = {"viewport": dict, "camera": dict, "light_model": dict, "render": dict, "lights": list,
+       "materials": dict, "rig": dict, "objects": list, "views": list,
+       "fit": dict}  # [fit]: provenance and uncertainties a fit writes; rendering ignores it
+_FLOAT32_KINDS = ("light", "material", "light_model", "rig")  # GL's own numbers are float32
+_SHAPES = {RGBA: (3, 4), XYZW: (4,), XYZ: (3,)}
 
 
-def _read(table, kind: str, where: str) -> dict:
+def _number(value, at: str, limit: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SceneError(f"{at} = {value!r}: expected a number")
+    if not np.isfinite(value):
+        raise SceneError(f"{at} = {value!r}: must be finite")
+    if abs(value) > limit:
+        raise SceneError(f"{at} = {value!r}: too large; |value| <= {limit:.3g}")
+    return float(value)
+
+
+def read_table(table, kind: str, where: str) -> dict:
     """Check a TOML table against SCHEMA[kind]: unknown keys, types, finiteness, lengths."""
     if not isinstance(table, dict):
         raise SceneError(f"{where}: expected a table, got {type(table).__name__}")
     schema, out = SCHEMA[kind], {}
+    limit = FLOAT32_MAX if kind in _FLOAT32_KINDS else COORDINATE_MAX
     for key, value in table.items():
         at = f"{where}.{key}"
         if key not in schema:
             raise SceneError(f"{at}: unknown key {key!r}; valid keys: {', '.join(schema)}")
         t = schema[key]
         if isinstance(t, tuple):
-            if value not in t:
+            if not isinstance(value, str) or value not in t:
                 raise SceneError(f"{at} = {value!r}; valid values: {', '.join(map(repr, t))}")
-        elif t in (RGBA, XYZW, XYZ):
-            n = {RGBA: (3, 4), XYZW: (4,), XYZ: (3,)}[t]
-            ok = isinstance(value, list) and len(value) in n and all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-            if not ok:
+        elif t in _SHAPES:
+            n = _SHAPES[t]
+            if not isinstance(value, list) or len(value) not in n:
                 raise SceneError(f"{at} = {value!r}: expected {' or '.join(map(str, n))} numbers")
-            if not all(np.isfinite(value)):
-                raise SceneError(f"{at} = {value!r}: every component must be finite")
-            value = [float(v) for v in value] + ([1.0] if t == RGBA and len(value) == 3 else [])
+            value = [_number(v, f"{at}[{i}]", limit) for i, v in enumerate(value)]
+            value += [1.0] if t == RGBA and len(value) == 3 else []
         elif t is float:
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise SceneError(f"{at} = {value!r}: expected a number")
-            if not np.isfinite(value):
-                raise SceneError(f"{at} = {value!r}: must be finite")
-            value = float(value)
-        elif t == "pos_int":
-            if isinstance(value, bool) or not isinstance(value, int) or not 0 < value <= 16384:
-                raise SceneError(f"{at} = {value!r}: expected an integer in [1, 16384]")
-        elif not isinstance(value, t):
+            value = _number(value, at, limit)
+        elif t in ("pos_int", "count"):
+            top = 16384 if t == "pos_int" else 64
+            if isinstance(value, bool) or not isinstance(value, int) or not 0 < value <= top:
+                raise SceneError(f"{at} = {value!r}: expected an integer in [1, {top}]")
+        elif isinstance(t, type) and not isinstance(value, t):
             raise SceneError(f"{at} = {value!r}: expected {t.__name__}")
         out[key] = value
     return out
-
-
-def _presets() -> dict:
-    with open(PRESETS_FILE, "rb") as f:
-        return tomllib.load(f)
 
 
 def _with_preset(values: dict, group: str, where: str) -> dict:
     name = values.pop("preset", None)
     if name is None:
         return values
-    table = _presets()[group]
-    if name not in table:
-        raise SceneError(f"{where}.preset = {name!r}; valid presets: {', '.join(table)}")
-    return {**table[name], **values}
+    try:
+        return {**preset(group, name), **values}
+    except PresetError as e:
+        raise SceneError(f"{where}.preset = {name!r}: {e}") from None
 
 
 def _material(table, where: str) -> Material:
-    v = _with_preset(_read(table, "material", where), "materials", where)
+    v = _with_preset(read_table(table, "material", where), "materials", where)
     back = v.pop("back", None)
     if back is not None:
         back = _material(back, f"{where}.back")
@@ -156,6 +198,18 @@ def _camera(values: dict, width: int, height: int, where: str) -> Camera:
         raise SceneError(f"{where}: {e}") from None
 
 
+def _top(doc: dict, key: str, name: str):
+    """doc[key] checked against its TOML kind: a table ([key]) or an array of tables ([[key]])."""
+    value = doc.get(key, TOP[key]())
+    if TOP[key] is list and isinstance(value, dict):
+        raise SceneError(f"{name}: {key} is a table; write [[{key}]] (an array of tables, one "
+                         f"per entry), not [{key}]")
+    if not isinstance(value, TOP[key]):
+        raise SceneError(f"{name}: {key} = {value!r}: expected "
+                         f"{'[[' + key + ']] entries' if TOP[key] is list else 'a [' + key + '] table'}")
+    return value
+
+
 def loads_scene(text: str, base: Path = Path("."), name: str = "<scene>") -> Scene:
     """Parse scene-file text; relative paths resolve against `base`."""
     try:
@@ -165,101 +219,81 @@ def loads_scene(text: str, base: Path = Path("."), name: str = "<scene>") -> Sce
     for key in doc:
         if key not in TOP:
             raise SceneError(f"{name}: unknown key {key!r}; valid keys: {', '.join(TOP)}")
-    vp = _read(doc.get("viewport", {}), "viewport", f"{name}: viewport")
+    vp = read_table(_top(doc, "viewport", name), "viewport", f"{name}: viewport")
     width, height = vp.get("width", 256), vp.get("height", 256)
-    cam = _read(doc.get("camera", {}), "camera", f"{name}: camera")
-    lm = _with_preset(_read(doc.get("light_model", {}), "light_model", f"{name}: light_model"),
-                      "light_models", f"{name}: light_model")
-    rnd = _read(doc.get("render", {}), "render", f"{name}: render")
+    cam = read_table(_top(doc, "camera", name), "camera", f"{name}: camera")
+    lm = _with_preset(read_table(_top(doc, "light_model", name), "light_model",
+                                 f"{name}: light_model"), "light_models", f"{name}: light_model")
+    rnd = read_table(_top(doc, "render", name), "render", f"{name}: render")
     rig = None
     if "rig" in doc:
-        rig = Rig.make(**_with_preset(_read(doc["rig"], "rig", f"{name}: rig"), "rigs",
-                                      f"{name}: rig"))
+        rig = Rig.make(**_with_preset(read_table(_top(doc, "rig", name), "rig", f"{name}: rig"),
+                                      "rigs", f"{name}: rig"))
         if not float(rig.view_scale) > 0:
             raise SceneError(f"{name}: rig.view_scale = {float(rig.view_scale)} must be > 0")
-    lights_raw = doc.get("lights", [])
-    first = 5 if rig is not None else 0
-    if not isinstance(lights_raw, list) or first + len(lights_raw) > MAX_LIGHTS:
+    lights_raw = _top(doc, "lights", name)
+    first = RIG_LIGHTS if rig is not None else 0
+    if first + len(lights_raw) > MAX_LIGHTS:
         raise SceneError(f"{name}: lights: {first + len(lights_raw)} lights "
                          f"({first} from the rig); OpenGL has at most {MAX_LIGHTS}")
-    lights = tuple(Light.make(first + i, **_read(t, "light", f"{name}: lights[{i}]"))
+    lights = tuple(Light.make(first + i, **read_table(t, "light", f"{name}: lights[{i}]"))
                    for i, t in enumerate(lights_raw))
     materials = {m: _material(t, f"{name}: materials.{m}")
-                 for m, t in doc.get("materials", {}).items()}
+                 for m, t in _top(doc, "materials", name).items()}
     lighting = Lighting(lights, materials, LightModel.make(**lm))
     try:
         validate(lighting, name)
     except StateError as e:
         raise SceneError(str(e)) from None
-    objects = doc.get("objects", [])
-    if not isinstance(objects, list) or not objects:
-        raise SceneError(f"{name}: objects: at least one [[objects]] entry is needed")
-    meshes = []
-    for i, t in enumerate(objects):
-        values = _read(t, "object", f"{name}: objects[{i}]")
-        scale = values.pop("scale", 1.0)
-        if not scale > 0:
-            raise SceneError(f"{name}: objects[{i}].scale = {scale}: must be > 0")
-        m = _object(values, base, f"{name}: objects[{i}]")
-        offset = np.asarray(values.get("translate", (0.0, 0.0, 0.0)))
-        meshes.append(replace(m, positions=m.positions * scale + offset))
-    names = tuple(materials)
-    for i, m in enumerate(meshes):
-        missing = [n for n in m.material_names if n not in materials]
-        if missing:
-            raise SceneError(f"{name}: objects[{i}] uses material(s) {missing} that "
-                             f"[materials] does not define; defined: {list(names)}")
-    mesh = merge(meshes, names)
+    objects = _top(doc, "objects", name)
+    mesh = _mesh(objects, base, name, tuple(materials))
+    obj_files = tuple(base / t["mesh"] for t in objects
+                      if isinstance(t.get("mesh"), str) and t["mesh"].lower().endswith(".obj"))
     views = []
-    for i, t in enumerate(doc.get("views", [])):
-        v = _read(t, "view", f"{name}: views[{i}]")
+    for i, t in enumerate(_top(doc, "views", name)):
+        where = f"{name}: views[{i}]"
+        v = read_table(t, "view", where)
         files = {k: base / v.pop(k) for k in ("target", "mask") if k in v}
-        weight = v.pop("weight", 1.0)
-        if not weight > 0:
-            raise SceneError(f"{name}: views[{i}].weight = {weight}: must be > 0")
-        views.append(View(_camera({**cam, **v}, width, height, f"{name}: views[{i}]"),
-                          files.get("target"), files.get("mask"), weight))
+        extra = {k: v.pop(k) for k in ("weight", "encoding", "exposure", "holdout") if k in v}
+        for k in ("weight", "exposure"):
+            if k in extra and not extra[k] > 0:
+                raise SceneError(f"{where}.{k} = {extra[k]}: must be > 0")
+        views.append(View(_camera({**cam, **v}, width, height, where), **files, **extra))
     if not views:
         views = [View(_camera(cam, width, height, f"{name}: camera"))]
     return Scene(width, height, lighting, mesh, tuple(views), rnd.get("shade_model", "smooth"),
-                 tuple(rnd.get("background", (0.0, 0.0, 0.0))), rig, None)
+                 tuple(rnd.get("background", (0.0, 0.0, 0.0))), rig, None, obj_files)
 
 
-def _object(values: dict, base: Path, where: str) -> Mesh:
-    from . import shapes  # noqa: PLC0415  (procedural shapes are only needed here)
-
-    if "mesh" not in values:
-        raise SceneError(f"{where}.mesh: missing; give an OBJ path or one of the built-in "
-                         f"shapes {', '.join(shapes.SHAPES)}")
-    values = {k: v for k, v in values.items() if k != "translate"}
-    ref, material = values["mesh"], values.get("material", "default")
-    crease = values.get("crease_angle", 30.0)
-    try:
-        if ref.lower().endswith(".obj"):
-            if "params" in values:
-                raise SceneError(f"{where}.params: only built-in shapes take params")
-            return meshes_.load_obj(base / ref, material, crease)
-        if ref not in shapes.SHAPES:
-            raise SceneError(f"{where}.mesh = {ref!r}: not an .obj path and not a built-in "
-                             f"shape; shapes: {', '.join(shapes.SHAPES)}")
-        params = dict(values.get("params", {}))
-        if "material" in values:
-            if "material" not in inspect.signature(shapes.SHAPES[ref]).parameters:
-                raise SceneError(f"{where}.material: the built-in shape {ref!r} has its own "
-                                 "materials; define them under [materials] instead")
-            params["material"] = material
-        return shapes.make_shape(ref, **params)
-    except (MeshError, ValueError, TypeError) as e:
-        if isinstance(e, SceneError):
-            raise
-        raise SceneError(f"{where}: {e}") from None
+def _mesh(objects: list, base: Path, name: str, materials: tuple[str, ...]) -> Mesh:
+    """The scene's objects, in draw order, as one Mesh over the defined materials."""
+    if not objects:
+        raise SceneError(f"{name}: objects: at least one [[objects]] entry is needed")
+    meshes = []
+    for i, t in enumerate(objects):
+        where = f"{name}: objects[{i}]"
+        try:
+            m = load_object(read_table(t, "object", where), base)
+        except (MeshError, ValueError, TypeError) as e:
+            raise SceneError(f"{where}: {e}") from None
+        missing = [n for n in m.material_names if n not in materials]
+        if missing:
+            raise SceneError(f"{where} uses material(s) {missing} that [materials] does not "
+                             f"define; defined: {list(materials)}")
+        meshes.append(m)
+    return merge(meshes, materials)
 
 
 def load_scene(path) -> Scene:
     """Read a scene file; errors name the file and the key."""
     path = Path(path)
     try:
-        text = path.read_text()
+        raw = path.read_bytes()
     except OSError as e:
         raise SceneError(f"{path}: cannot read the scene file ({e.strerror})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise SceneError(f"{path}: not a text (UTF-8) scene file: byte {e.start} is "
+                         f"0x{raw[e.start]:02x}") from None
     return replace(loads_scene(text, path.parent, str(path)), path=path)

@@ -140,6 +140,30 @@ def sphere(radius: float = 1.0, segments: int = 32, rings: int = 16,
     return build_mesh(positions, faces, [material] * len(faces))
 
 
+def cylinder(radius: float = 0.5, height: float = 1.0, segments: int = 32,
+             material: str = "steel") -> Mesh:
+    """A closed cylinder centered on the origin, axis on y: `segments` side quads with smooth
+    radial normals (cos φ, 0, sin φ), and two flat caps at y = ±height/2, each one polygon of
+    `segments` corners with normal ±y (a GL polygon fan); 2 · segments + 2 · (segments - 2)
+    triangles."""
+    _check(radius=(radius, 1e-9, False), height=(height, 1e-9, False),
+           segments=(segments, 3, True))
+    phi = 2 * np.pi * np.arange(segments) / segments
+    radial = np.stack([np.cos(phi), np.zeros_like(phi), np.sin(phi)], axis=1)   # (S, 3)
+    lo = radius * radial + [0, -height / 2, 0]
+    hi = radius * radial + [0, height / 2, 0]
+    positions = np.concatenate([lo, hi])                       # bottom ring 0..S-1, top S..2S-1
+    j = np.arange(segments)
+    k = (j + 1) % segments
+    # seen from outside (from +r), φ increasing runs from +x toward +z, i.e. to the left when
+    # y is up: bottom j, top j, top k, bottom k is counter-clockwise
+    faces = [[j[i], segments + j[i], segments + k[i], k[i]] for i in j]
+    normals = [radial[[j[i], j[i], k[i], k[i]]] for i in j]
+    faces += [list(segments + j[::-1]), list(j)]               # top seen from +y, bottom from -y
+    normals += [np.tile([0.0, 1.0, 0.0], (segments, 1)), np.tile([0.0, -1.0, 0.0], (segments, 1))]
+    return build_mesh(positions, faces, [material] * len(faces), normals=normals)
+
+
 def building(bays_long: int = 20, bays_short: int = 7, stories: int = 4, bay: float = 2.4,
              story_height: float = 3.6, base_height: float = 1.2, penthouse: bool = True) -> Mesh:
     """A Cobleigh-Hall-like block (seed Figures 3.1-3.7): a concrete plinth, per story a masonry
@@ -285,7 +309,8 @@ def frame(bays_x: int = 3, bays_z: int = 2, stories: int = 2, span_x: float = 6.
 
 
 SHAPES: dict[str, Callable[..., Mesh]] = {
-    "building": building, "dome": dome, "frame": frame, "box": box, "sphere": sphere}
+    "building": building, "dome": dome, "frame": frame, "box": box, "sphere": sphere,
+    "cylinder": cylinder}
 
 
 def make_shape(name: str, **params) -> Mesh:

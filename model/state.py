@@ -2,23 +2,23 @@
 
 Every numeric GL parameter is a JAX array leaf (gradients flow to all of them); switches that
 decide which code exists (a light's `enabled`, its `frame`, `local_viewer`, `two_side`) are static
-fields. Defaults are OpenGL's (2.1 specification, Table 2.10); `validate` refuses what
-`glLight`/`glMaterial` refuse with GL_INVALID_VALUE.
+fields. Defaults and valid ranges come from the one table of GL values, `model.fields`
+(OpenGL's, 2.1 specification, Table 2.10); `validate` refuses what `glLight`/`glMaterial`
+refuse with GL_INVALID_VALUE.
 
 Shapes: colors (4,) RGBA, `position` (4,) xyzw, `spot_direction` (3,), scalars ().
 """
 
 from __future__ import annotations
 
-import math
-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-MAX_LIGHTS = 8
-COLOR_KEYS = ("ambient", "diffuse", "specular", "emission")
+from .fields import FIELDS, MAX_LIGHTS, Field, names
+
+COLOR_KEYS = names("material")[:4]  # ambient, diffuse, specular, emission
 
 
 class StateError(ValueError):
@@ -32,6 +32,27 @@ def _f(x, shape=()) -> jax.Array:
     return a
 
 
+def leaves(kind: str, values: dict, index: int = 0) -> dict:
+    """The model leaves of `kind` from keyword `values`, OpenGL's defaults for the rest:
+    float32 arrays of the field's size for numbers, bools and strings as they are."""
+    known = names(kind)
+    bad = sorted(set(values) - set(known))
+    if bad:
+        raise StateError(f"{kind} has no field(s) {', '.join(bad)}; its fields: {', '.join(known)}")
+    out = {}
+    for f in FIELDS[kind]:
+        v = values.get(f.name, f.default_for(index))
+        if not f.numeric:
+            v = bool(v) if f.components == "bool" else str(v)
+            if f.choices and v not in f.choices:
+                raise StateError(f"{f.name} must be one of {', '.join(map(repr, f.choices))}, "
+                                 f"got {v!r}")
+        elif v is not None:
+            v = _f(v, (f.size,) if f.components else ())
+        out[f.name] = v
+    return out
+
+
 class Material(eqx.Module):
     """glMaterial state of one face. `back` is the back-face material (None: same as front)."""
 
@@ -43,11 +64,9 @@ class Material(eqx.Module):
     back: "Material | None" = None
 
     @staticmethod
-    def make(ambient=(0.2, 0.2, 0.2, 1.0), diffuse=(0.8, 0.8, 0.8, 1.0),
-             specular=(0.0, 0.0, 0.0, 1.0), emission=(0.0, 0.0, 0.0, 1.0),
-             shininess=0.0, back: "Material | None" = None) -> "Material":
-        return Material(_f(ambient, (4,)), _f(diffuse, (4,)), _f(specular, (4,)),
-                        _f(emission, (4,)), _f(shininess), back)
+    def make(back: "Material | None" = None, **values) -> "Material":
+        """A material with OpenGL's defaults for every field not given (model.fields)."""
+        return Material(**leaves("material", values), back=back)
 
     @property
     def back_or_front(self) -> "Material":
@@ -56,7 +75,8 @@ class Material(eqx.Module):
 
 class Light(eqx.Module):
     """glLight state of one light. `position` is as passed to glLightfv in `frame`:
-    "world" (set right after gluLookAt: fixed in the world) or "eye" (identity modelview)."""
+    "world" (set right after gluLookAt: fixed in the world, the default) or "eye" (identity
+    modelview: a headlight that moves with the camera)."""
 
     ambient: jax.Array
     diffuse: jax.Array
@@ -69,26 +89,13 @@ class Light(eqx.Module):
     linear_attenuation: jax.Array
     quadratic_attenuation: jax.Array
     enabled: bool = eqx.field(static=True, default=True)
-    frame: str = eqx.field(static=True, default="eye")
+    frame: str = eqx.field(static=True, default="world")
 
     @staticmethod
-    def make(index: int = 0, *, ambient=(0.0, 0.0, 0.0, 1.0), diffuse=None, specular=None,
-             position=(0.0, 0.0, 1.0, 0.0), spot_direction=(0.0, 0.0, -1.0),
-             spot_exponent=0.0, spot_cutoff=180.0, constant_attenuation=1.0,
-             linear_attenuation=0.0, quadratic_attenuation=0.0, enabled=True,
-             frame="eye") -> "Light":
-        """GL_LIGHT<index> with GL's defaults (diffuse/specular white for light 0 only)."""
-        white, black = (1.0, 1.0, 1.0, 1.0), (0.0, 0.0, 0.0, 1.0)
-        if diffuse is None:
-            diffuse = white if index == 0 else black
-        if specular is None:
-            specular = white if index == 0 else black
-        if frame not in ("world", "eye"):
-            raise StateError(f"frame must be 'world' or 'eye', got {frame!r}")
-        return Light(_f(ambient, (4,)), _f(diffuse, (4,)), _f(specular, (4,)),
-                     _f(position, (4,)), _f(spot_direction, (3,)), _f(spot_exponent),
-                     _f(spot_cutoff), _f(constant_attenuation), _f(linear_attenuation),
-                     _f(quadratic_attenuation), bool(enabled), frame)
+    def make(index: int = 0, **values) -> "Light":
+        """GL_LIGHT<index> with OpenGL's defaults for every field not given (diffuse and
+        specular white for light 0 only)."""
+        return Light(**leaves("light", values, index))
 
 
 class LightModel(eqx.Module):
@@ -99,8 +106,8 @@ class LightModel(eqx.Module):
     two_side: bool = eqx.field(static=True, default=False)
 
     @staticmethod
-    def make(ambient=(0.2, 0.2, 0.2, 1.0), local_viewer=False, two_side=False) -> "LightModel":
-        return LightModel(_f(ambient, (4,)), bool(local_viewer), bool(two_side))
+    def make(**values) -> "LightModel":
+        return LightModel(**leaves("light_model", values))
 
 
 class Lighting(eqx.Module):
@@ -122,41 +129,29 @@ def astype(tree, dtype):
 
 
 # ---------------------------------------------------------------------------------- validation
-def _check_range(where: str, value, lo: float, hi: float, extra: str = "") -> None:
+def check(where: str, f: Field, value) -> None:
+    """Raise StateError naming `where` and the valid range where `value` is not valid for `f`."""
     v = np.asarray(value, dtype=np.float64)
     if not np.all(np.isfinite(v)):
-        raise StateError(f"{where}: non-finite value {v.tolist()}; valid range [{lo}, {hi}]{extra}")
-    if np.any(v < lo) or np.any(v > hi):
-        raise StateError(f"{where} = {v.tolist()} is outside the valid range [{lo}, {hi}]{extra} "
+        raise StateError(f"{where}: non-finite value {v.tolist()}; valid: {f.range_text()}")
+    if not f.valid(v):
+        raise StateError(f"{where} = {v.tolist()} is outside the valid range {f.range_text()} "
                          "(OpenGL refuses it with GL_INVALID_VALUE)")
 
 
-def _check_finite(where: str, value) -> None:
-    v = np.asarray(value, dtype=np.float64)
-    if not np.all(np.isfinite(v)):
-        raise StateError(f"{where}: non-finite value {v.tolist()}; every component must be finite")
+def check_all(obj, kind: str, where: str) -> None:
+    """`check` every numeric field of a model object of `kind` (None fields skipped)."""
+    for f in FIELDS[kind]:
+        if f.numeric and getattr(obj, f.name) is not None:
+            check(f"{where}.{f.name}", f, getattr(obj, f.name))
 
 
 def validate_material(m: Material, where: str) -> None:
-    for key in COLOR_KEYS:
-        _check_finite(f"{where}.{key}", getattr(m, key))
-    _check_range(f"{where}.shininess", m.shininess, 0.0, 128.0)
+    check_all(m, "material", where)
     if m.back is not None:
         if m.back.back is not None:
             raise StateError(f"{where}.back: a back material has no back material of its own")
         validate_material(m.back, f"{where}.back")
-
-
-def validate_light(light: Light, where: str) -> None:
-    for key in ("ambient", "diffuse", "specular", "position", "spot_direction"):
-        _check_finite(f"{where}.{key}", getattr(light, key))
-    _check_range(f"{where}.spot_exponent", light.spot_exponent, 0.0, 128.0)
-    cutoff = float(np.asarray(light.spot_cutoff))
-    if not math.isfinite(cutoff) or not (0.0 <= cutoff <= 90.0 or cutoff == 180.0):
-        raise StateError(f"{where}.spot_cutoff = {cutoff} is outside the valid range [0, 90] "
-                         "and is not 180 (OpenGL refuses it with GL_INVALID_VALUE)")
-    for key in ("constant_attenuation", "linear_attenuation", "quadratic_attenuation"):
-        _check_range(f"{where}.{key}", getattr(light, key), 0.0, math.inf)
 
 
 def validate(lighting: Lighting, where: str = "") -> None:
@@ -166,7 +161,7 @@ def validate(lighting: Lighting, where: str = "") -> None:
         raise StateError(f"{pre}lights: {len(lighting.lights)} lights given; OpenGL has at most "
                          f"{MAX_LIGHTS} (GL_LIGHT0..GL_LIGHT7)")
     for i, light in enumerate(lighting.lights):
-        validate_light(light, f"{pre}lights[{i}]")
+        check_all(light, "light", f"{pre}lights[{i}]")
     for name, m in lighting.materials.items():
         validate_material(m, f"{pre}materials.{name}")
-    _check_finite(f"{pre}light_model.ambient", lighting.light_model.ambient)
+    check_all(lighting.light_model, "light_model", f"{pre}light_model")

@@ -22,7 +22,7 @@ C_DIR = Path(__file__).with_name("c")
 # camera's focus; a material named "steel-beam" (not a C identifier), a preset material named
 # "2x4", a two-sided "panel" whose back (seen on the far panel) has its own material; a
 # world-frame positional spot light with attenuation, an eye-frame directional light and a
-# disabled one. Every shininess is above 0 (GL_LIGHTING.md: Mesa's shininess-0 deviation).
+# disabled one. Every shininess is above 0 (Mesa's shininess-0 deviation, docs/opengl.md).
 SCENE = """
 [viewport]
 width = 128

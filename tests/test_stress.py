@@ -363,7 +363,7 @@ def image_case(draw, width=40, height=30, mesa=False):
     direction (elevation 0 sees the quad edge-on) with gluPerspective(40, aspect, near, 9999999);
     1-3 lights of any kind, some disabled; viewer, sidedness and shade model drawn. `mesa`: what
     Mesa can be compared on (`mesa_light`, no NaN-normalized vertices, and shininess > 0 where a
-    light is attenuated or a spot, GL_LIGHTING.md's Mesa deviation)."""
+    light is attenuated or a spot, the Mesa deviation in docs/opengl.md)."""
     scale = draw(SCALE)
     make = (lambda i: mesa_light(i, scale)) if mesa else (lambda i: light(i, scale=scale))
     lights = [draw(make(i)) for i in range(draw(st.integers(1, 3)))]

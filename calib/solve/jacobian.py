@@ -15,7 +15,7 @@ they read) see at most one value per group, so with the grouped columns J_S = J 
     JᵀJ = Σ_k P_kᵀ (J_S,kᵀ J_S,k) P_k,   P_k (g × n): group c -> its value that class k reads,
 
 which costs rows·g² instead of rows·n²: the linear algebra of a step no longer grows with the
-mesh as the Jacobian's n columns would make it (`GroupedDampedNewton`, docs/benchmarks.md).
+mesh as the Jacobian's n columns would make it (calib.solve.descent).
 
     colors, classes = coloring(touches(params), views, reduce)   # host, once
     f = grouped(fn, colors, structure)          # fn with a JVP that uses them (linearize, grad)
@@ -27,9 +27,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import jax.scipy.linalg as jsl
 import numpy as np
-import optimistix as optx
 
 
 def touches(params) -> tuple:
@@ -38,8 +36,8 @@ def touches(params) -> tuple:
     out = []
     for g in params.groups:
         names = None
-        if all(p.startswith("materials.") for p in g.paths):
-            names = tuple(sorted({p.split(".")[1] for p in g.paths}))
+        if all(p.kind == "material" for p in g.paths):
+            names = tuple(sorted({p.owner for p in g.paths}))
         out += [names] * g.size
     return tuple(out)
 
@@ -183,46 +181,3 @@ def expand(fn, colors: tuple, structure, v: jax.Array) -> jax.Array:
     reads = jnp.asarray(np.asarray(P).any(axis=1), js.dtype)  # (classes, n)
     return jnp.concatenate([(b * reads[cls][:, None, :]).reshape(-1, js.shape[1])
                             for b, cls in unit.blocks(js)])
-
-
-class _GroupedState(eqx.Module):
-    gram: jax.Array  # (n, n) JᵀJ
-    grad: jax.Array  # (n,) Jᵀr
-
-
-class GroupedDampedNewton(optx.AbstractDescent):
-    """Levenberg–Marquardt's damped step (JᵀJ + λI) δ = −Jᵀr, λ = 1/step size, as optimistix's
-    DampedNewtonDescent takes it, with JᵀJ and Jᵀr formed once per accepted point from the
-    grouped columns (rows·g² work) instead of materializing [J; √λI] at every trial step.
-    seeds (g, n) the groups' tangents; units: the residual's `Units`; P (classes, g, n)
-    `selection`."""
-
-    seeds: jax.Array
-    units: Units
-    P: jax.Array
-
-    def init(self, y, f_info_struct):
-        n = y.shape[0]
-        return _GroupedState(jnp.zeros((n, n), y.dtype), jnp.zeros(n, y.dtype))
-
-    def query(self, y, f_info, state):
-        js = jax.vmap(f_info.jac.mv)(self.seeds.astype(y.dtype)).T  # (rows, g)
-        k, g = self.P.shape[:2]
-        blocks, proj = jnp.zeros((k, g, g), js.dtype), jnp.zeros((k, g), js.dtype)
-        for (b, cls), (res, _) in zip(self.units.blocks(js), self.units.blocks(f_info.residual)):
-            # each unit's rows summed first, then one scatter of units into classes
-            outer = jnp.sum(b[..., :, None] * b[..., None, :], axis=1)  # (units, g, g)
-            blocks += jax.ops.segment_sum(outer, cls, k)
-            proj += jax.ops.segment_sum(jnp.sum(b * res[..., None], axis=1), cls, k)
-        P = self.P.astype(y.dtype)
-        gram = jnp.einsum("kab,kaj,kbl->jl", blocks, P, P)
-        return _GroupedState(gram, jnp.einsum("ka,kaj->j", proj, P))
-
-    def step(self, step_size, state):
-        eps = jnp.finfo(step_size.dtype).eps
-        lam = jnp.where(step_size > eps, 1 / jnp.where(step_size > eps, step_size, 1),
-                        jnp.finfo(step_size.dtype).max)
-        n = state.grad.shape[0]
-        delta = jsl.cho_solve(jsl.cho_factor(state.gram + lam * jnp.eye(n, dtype=lam.dtype)),
-                              state.grad)
-        return -delta, optx.RESULTS.successful

@@ -38,8 +38,8 @@ def _fingerprint() -> str:
     h = hashlib.sha256()
     root = Path(__file__).resolve().parents[1]
     for package in ("model", "calib"):
-        for path in sorted((root / package).glob("*.py")):
-            h.update(path.name.encode() + path.read_bytes())
+        for path in sorted((root / package).rglob("*.py")):
+            h.update(str(path.relative_to(root)).encode() + path.read_bytes())
     for lib in LIBRARIES:
         h.update(f"{lib}={metadata.version(lib)};".encode())
     h.update(f"{jax.default_backend()};x64={jax.config.jax_enable_x64}".encode())
@@ -82,17 +82,39 @@ def compiled(fn, static, *args, persist: bool = True):
     return run
 
 
+MAGIC = b"calib-program-1\n"
+
+
+def _load(path: Path, name: str, specs: list):
+    """The kept program at `path` if it is intact and the one asked for: its header names
+    `name` (a file copied or swapped from another key is refused), its blob deserializes and
+    its inputs have the shapes and dtypes of `specs`; else None (it is exported again)."""
+    try:
+        raw = path.read_bytes()
+    except OSError:
+        return None
+    head = MAGIC + name.encode() + b"\n"
+    if not raw.startswith(head):
+        return None
+    try:
+        exported = jax.export.deserialize(bytearray(raw[len(head):]))
+    except Exception:  # noqa: BLE001  (a damaged file: export again)
+        return None
+    got = [(tuple(a.shape), np.dtype(a.dtype)) for a in exported.in_avals]
+    if got != [(tuple(s.shape), np.dtype(s.dtype)) for s in specs]:
+        return None
+    return exported
+
+
 def _exported(flat, folder: Path, key: tuple, leaves):
     name = hashlib.sha256((_fingerprint() + repr(key)).encode()).hexdigest()[:32]
     path = folder / f"{name}.bin"
-    if path.exists():
-        try:
-            return jax.export.deserialize(bytearray(path.read_bytes()))
-        except Exception:  # noqa: BLE001  (a damaged or foreign file: export again)
-            pass
     specs = [jax.ShapeDtypeStruct(np.shape(x), _dtype(x)) for x in leaves]
+    kept = _load(path, name, specs) if path.exists() else None
+    if kept is not None:
+        return kept
     exported = jax.export.export(jax.jit(flat))(*specs)
-    blob = exported.serialize()
+    blob = MAGIC + name.encode() + b"\n" + exported.serialize()
     tmp = None
     try:
         folder.mkdir(parents=True, exist_ok=True)

@@ -1,11 +1,11 @@
-"""The optimistix solvers a fit can run, as calib.fit configures them.
+"""The optimistix solvers a fit can run, as calib.solve.solve configures them.
 
 LM's damped system JᵀJ + λI is positive definite: the normal equations by Cholesky are ~15x
 faster per step than optimistix's default QR of [J; √λ I] (docs/benchmarks.md), and with
-calib.jacobian's column groups JᵀJ itself is formed from the grouped columns. Gauss–Newton's
-and the Dogleg's undamped JᵀJ may be singular (gauges): an SVD of the normal equations
-(pseudo-inverse), still several times faster than jaxlib's tall QR, whose OpenBLAS threads
-oversubscribe a loaded CPU.
+column groups (calib.solve.descent) JᵀJ itself is formed from the grouped columns.
+Gauss–Newton's and the Dogleg's undamped JᵀJ may be singular (gauges): an SVD of the normal
+equations (pseudo-inverse), still several times faster than jaxlib's tall QR, whose OpenBLAS
+threads oversubscribe a loaded CPU.
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ SOLVERS = {
 
 def method(solver: str, rtol: float, atol: float, descent=None):
     """The optimistix solver `solver` (a SOLVERS key); `descent` (LM only) replaces its damped
-    Newton descent (calib.jacobian.GroupedDampedNewton)."""
+    Newton descent (calib.solve.descent.GroupedDampedNewton)."""
     out = SOLVERS[solver](rtol, atol)
     if descent is not None:
         out = eqx.tree_at(lambda s: s.descent, out, descent)

@@ -20,8 +20,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .diagnose import fitted_image
-from .fit import solve
+from ..solve import solve
 
 K, FLOOR, MAX_FRACTION = 6.0, 3.0 / 255, 0.02
 
@@ -39,11 +38,12 @@ class Outliers:
     excluded: bool
 
 
-def find(result, k: float = K, floor: float = FLOOR) -> Outliers:
-    """The counted pixels of `result`'s views that the fit cannot explain."""
+def find(result, images, k: float = K, floor: float = FLOOR) -> Outliers:
+    """The counted pixels of `result`'s views that the fit cannot explain; `images`: the
+    fitted images (H, W, 3), one per fitted view (calib.results.images)."""
     problem = result.problem
-    errors = [np.abs(fitted_image(problem, result.state, i) - t).max(-1)
-              for i, t in enumerate(problem.targets)]
+    errors = [np.abs(img - t.display(problem.exposure(i, result.state))).max(-1)
+              for i, (img, t) in enumerate(zip(images, problem.targets))]
     counted = np.concatenate([e[c] for e, c in zip(errors, problem.counted)])
     scale = 1.4826 * float(np.median(counted))
     threshold = max(k * scale, floor)
@@ -59,7 +59,7 @@ def refit(result, outliers: Outliers, start=None, **solve_args):
     weakly determined fit can creep along the valley for hundreds of steps; from the same start
     it reuses the compiled solve and takes about as many steps as the first fit. The result
     counts both solves: their steps, seconds and cost histories. solve_args: as for
-    `calib.fit.solve`."""
+    `calib.solve.solve`."""
     if not outliers.excluded:
         return result
     problem = result.problem

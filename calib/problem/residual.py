@@ -4,7 +4,7 @@ Counted pixels are a view's mask (all pixels without one), each with weight w = 
 weight. Pixels no triangle covers show the background whatever the lighting: they enter the
 cost as a constant only.
 
-Reduction (DESIGN.md). A Gouraud pixel p of triangle t is Σ_k β_pk c_tk over the triangle's
+Reduction. A Gouraud pixel p of triangle t is Σ_k β_pk c_tk over the triangle's
 three clamped corner colors, so per channel
 
     Σ_p w_p (β_p·c − y_p)² = cᵀ G c − 2 cᵀ b + Σ w y²,   G = Σ w β βᵀ (3×3),  b = Σ w β y.
@@ -12,10 +12,17 @@ three clamped corner colors, so per channel
 With G = Q Λ Qᵀ the rows r = Λ^½ Qᵀ c − Λ^-½ Qᵀ b (three per channel) have ‖r‖² equal to that
 cost minus a constant, so the reduced residual has the same minimizer and the same JᵀJ as the
 full one, at a length that does not grow with the image. A flat triangle reduces to one row per
-channel, √W (c − ȳ). Non-quadratic losses (ΔE00, robust) keep the full residual.
+channel, √W (c − ȳ). What the reduction cannot take keeps the full residual: non-quadratic
+losses (ΔE00, robust), per-fragment lighting ("phong": a pixel's color is no mix of vertex
+colors), and a linear target whose exposure is fitted (its display values move with it).
+
+    spec = Spec(params.groups, "rgb", reduce=True, dtype="float64")
+    r = rows(spec, values, (views, base_state, prior))      # (rows,), traced or not
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -23,20 +30,35 @@ import numpy as np
 
 from model.lighting import LightingKey
 from model.raster import interpolate
-from model.render import ViewGeometry, vertex_colors
+from model.render import ViewGeometry, fragment_colors, vertex_colors
 from model.scene import resolve_lighting
 from model.state import Lighting
 
 from .color import delta_e_2000_srgb_terms
+from .params import Params
+from .targets import Target, to_display
 
 LOSSES = ("rgb", "lab", "robust")
+
+
+@dataclass(frozen=True)
+class Spec:
+    """The static part of a residual (hashable, with an exact repr: a compiled program's key):
+    the free groups, the loss, whether rows are reduced, the dtype's name."""
+
+    groups: tuple
+    loss: str
+    reduce: bool
+    dtype: str
 
 
 class ViewData(eqx.Module):
     """One view prepared for fitting; every array is computed once, before iterating. A pytree:
     its arrays are passed to the jitted solve as data, not baked in as constants.
 
-    sel (Q,) indices of counted fragments; target (Q, 3); sqrt_w (Q,);
+    sel (Q,) indices of counted fragments; target (Q, 3) display values at the view's
+    exposure; linear (Q, 3) the linear target where the exposure is fitted (rows then bring it
+    to the display at the fitted exposure of `State.views[index]`), else None; sqrt_w (Q,);
     reduced: A (K, 3, 3) [row, corner], d (K, 3, 3) [row, channel], corner (K, 3) vertex ids,
     front (K,) bool — or for flat shading A (K, 1, 1) = √W, corner (K, 1) provoking vertex;
     const: the cost of counted pixels the reduced rows leave out (uncovered ones included);
@@ -59,33 +81,39 @@ class ViewData(eqx.Module):
     front: np.ndarray
     const: float
     n_values: int
+    linear: np.ndarray | None = None
     weight: float = eqx.field(static=True, default=1.0)
+    index: int = eqx.field(static=True, default=0)
 
     def reduced(self) -> "ViewData":
-        return eqx.tree_at(lambda v: (v.sel, v.target, v.sqrt_w, v.geometry.frags,
-                                      v.geometry.flat_vertex), self, (None,) * 5,
+        return eqx.tree_at(lambda v: (v.sel, v.target, v.sqrt_w, v.linear, v.geometry.frags,
+                                      v.geometry.flat_vertex), self, (None,) * 6,
                            is_leaf=lambda x: x is None)
 
 
-def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: np.ndarray,
-                 mask: np.ndarray | None, weight: float = 1.0,
-                 slots: np.ndarray | None = None) -> ViewData:
-    """Sufficient statistics of `target` (H, W, 3) over the counted pixels of one view seen
-    from `eye` looking at `center` (where the rig's lights go). slots: the triangles to keep
-    rows for (sorted ids, e.g. an earlier mask's), so that a mask that only drops pixels keeps
-    the reduced residual's shape; a triangle left with no counted pixel gets zero rows."""
+def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: Target,
+                 exposure: float = 1.0, weight: float = 1.0, index: int = 0,
+                 exposed: bool = False, slots: np.ndarray | None = None) -> ViewData:
+    """Sufficient statistics of `target` over its counted pixels, for view `index` seen from
+    `eye` looking at `center` (where the rig's lights go), its display values taken at
+    `exposure`; `exposed`: the exposure is fitted (the linear values are kept). slots: the
+    triangles to keep rows for (sorted ids, e.g. an earlier mask's), so that a mask that only
+    drops pixels keeps the reduced residual's shape; a triangle left with no counted pixel gets
+    zero rows."""
     frags = geometry.frags
     H, W = frags.height, frags.width
-    counted = np.ones((H, W), bool) if mask is None else np.asarray(mask, bool)
+    counted = np.asarray(target.counted, bool)
     flat_counted = counted.reshape(-1)
     sel = np.flatnonzero(flat_counted[frags.pixel])
-    y = target.reshape(-1, 3)[frags.pixel[sel]]
+    shown = target.display(exposure)
+    y = shown.reshape(-1, 3)[frags.pixel[sel]]
+    linear = target.values.reshape(-1, 3)[frags.pixel[sel]] if exposed else None
     w = np.full(len(sel), float(weight))
     covered = np.zeros(H * W, bool)
     covered[frags.pixel] = True
     bg = np.asarray(geometry.background, np.float64)
     uncovered = flat_counted & ~covered
-    const = weight * float(np.sum((target.reshape(-1, 3)[uncovered] - bg) ** 2))
+    const = weight * float(np.sum((shown.reshape(-1, 3)[uncovered] - bg) ** 2))
     tri = frags.tri[sel]
     if slots is None or not np.isin(tri, slots).all():
         slots = np.unique(tri)
@@ -115,7 +143,8 @@ def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: 
     const += float(np.sum(w[:, None] * y ** 2) - np.sum(d ** 2))
     front = frags.front[slots]
     return ViewData(geometry, tuple(eye), tuple(center), key, sel, y, np.sqrt(w),
-                    A, d, corner, front, const, int(counted.sum()) * 3, float(weight))
+                    A, d, corner, front, const, int(counted.sum()) * 3, linear, float(weight),
+                    index)
 
 
 def _first_index(tri: np.ndarray, slots: np.ndarray) -> np.ndarray:
@@ -131,15 +160,27 @@ def view_lighting(view: ViewData, state) -> Lighting:
 
 
 def predict(view: ViewData, state, dtype) -> jnp.ndarray:
-    """(Q, 3) predicted colors of the counted fragments. Only those are interpolated: a
-    subsample (calib.init's shininess scan) costs its size, not the image's."""
-    front, back = vertex_colors(view.geometry, view_lighting(view, state), view.key, dtype)
+    """(Q, 3) predicted colors of the counted fragments. Only those are interpolated (or lit,
+    per fragment): a subsample (the start's shininess scan) costs its size, not the image's."""
+    lighting = view_lighting(view, state)
     frags, sel, flat = view.geometry.frags, jnp.asarray(view.sel), view.geometry.flat_vertex
     counted = eqx.tree_at(lambda f: (f.pixel, f.tri, f.vertex, f.bary, f.ndc), frags,
                           tuple(jnp.asarray(a)[sel] for a in
                                 (frags.pixel, frags.tri, frags.vertex, frags.bary, frags.ndc)))
+    if view.geometry.phong:
+        return fragment_colors(view.geometry, lighting, counted, view.key, dtype)
+    front, back = vertex_colors(view.geometry, lighting, view.key, dtype)
     return interpolate(front, back, counted,
                        flat_vertex=None if flat is None else jnp.asarray(flat)[sel])
+
+
+def shown(view: ViewData, state, dtype) -> jnp.ndarray:
+    """(Q, 3) the target's display values of the counted fragments: at the fitted exposure
+    where it is fitted, else as prepared."""
+    if view.linear is None:
+        return jnp.asarray(view.target, dtype)
+    return to_display(jnp.asarray(view.linear, dtype), "linear",
+                      state.views[view.index].exposure.astype(dtype))
 
 
 def reduced_rows(view: ViewData, state, dtype) -> jnp.ndarray:
@@ -159,7 +200,7 @@ def full_rows(view: ViewData, state, dtype, loss: str = "rgb", scale: float = 2.
     rgb: √w (ĉ − y) per channel; lab: √w times the three terms whose squares sum to
     ΔE00(ĉ, y)² (smooth at ΔE00 = 0, where ΔE00 itself is not); robust: Huber with `scale`."""
     pred = predict(view, state, dtype)
-    y = jnp.asarray(view.target, dtype)
+    y = shown(view, state, dtype)
     sw = jnp.asarray(view.sqrt_w, dtype)
     if loss == "lab":
         return (sw[:, None] * delta_e_2000_srgb_terms(pred, y)).reshape(-1)
@@ -169,3 +210,17 @@ def full_rows(view: ViewData, state, dtype, loss: str = "rgb", scale: float = 2.
         big = jnp.sign(r) * jnp.sqrt(scale * (2 * jnp.where(a > scale, a, scale) - scale))
         r = jnp.where(a <= scale, r, big)
     return r.reshape(-1)
+
+
+def rows(spec: Spec, values: jnp.ndarray, data) -> jnp.ndarray:
+    """The residual vector at physical `values` (n,); data = (views, base State, prior), the
+    prior (mean (n,), √weights (n,)) or None."""
+    views, base, prior = data
+    dtype = jnp.dtype(spec.dtype)
+    state = Params(base, spec.groups).state(values)
+    parts = [reduced_rows(v, state, dtype) if spec.reduce else
+             full_rows(v, state, dtype, spec.loss) for v in views]
+    if prior is not None:
+        mean, sw = prior
+        parts.append(sw * (values - mean))
+    return jnp.concatenate(parts)

@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import io
 
-import jax.numpy as jnp
 import numpy as np
 
-from model.render import image, to_uint8
+from model.render import to_uint8
 
-from .io import atomic_write
-from .residual import view_lighting
+from ..tables.io import atomic_write
 
 
 def _save(fig, path) -> None:
@@ -19,23 +17,22 @@ def _save(fig, path) -> None:
     atomic_write(path, buf.getvalue())
 
 
-def residual_image(result, path, view: int = 0) -> None:
-    """Target | fit | signed residual (fit − target, mean over channels, in 1/255)."""
+def residual_image(fit, path, view: int = 0) -> None:
+    """Target | fit | signed residual (fit − target, mean over channels, in 1/255) of fitted
+    view `view` of a calib.fit.Fit."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    problem = result.problem
-    v = problem.views[view]
-    fit = to_uint8(np.asarray(image(v.geometry, view_lighting(v, result.state), v.key,
-                                    jnp.float64))) / 255.0
-    target = problem.targets[view]
-    res = (fit - target).mean(axis=-1) * 255
-    res[~problem.counted[view]] = np.nan
+    problem = fit.problem
+    drawn = to_uint8(fit.images[view]) / 255.0
+    target = problem.targets[view].display(problem.exposure(view, fit.state))
+    res = (drawn - target).mean(axis=-1) * 255
+    res[~problem.targets[view].counted] = np.nan
     lim = max(float(np.nanpercentile(np.abs(res), 99)), 1.0)
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
-    for ax, img, title in ((axes[0], target, "target"), (axes[1], fit, "fit")):
+    for ax, img, title in ((axes[0], target, "target"), (axes[1], drawn, "fit")):
         ax.imshow(img)
         ax.set_title(title)
     im = axes[2].imshow(res, cmap="RdBu_r", vmin=-lim, vmax=lim)
@@ -48,7 +45,8 @@ def residual_image(result, path, view: int = 0) -> None:
 
 
 def convergence_plot(result, path) -> None:
-    """The cost Σ r² at every residual evaluation of the solve (log scale)."""
+    """The cost Σ r² at every residual evaluation of a solve (a calib.solve Solution, with a
+    history: solved with progress), log scale."""
     import matplotlib
 
     matplotlib.use("Agg")

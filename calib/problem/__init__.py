@@ -1,0 +1,21 @@
+"""The problem: what a fit changes and what it is compared with.
+
+- `paths`: parameter paths and patterns, the names of the values a fit can change;
+- `params`: the State that holds those values, the free groups and their bounds;
+- `targets`: target images (display or linear, exposure) and the pixels that count;
+- `residual`: the residual between the model's pixels and the targets, and its exact
+  per-triangle reduction;
+- `color`: sRGB, CIELAB and CIEDE2000 in JAX, for the losses and the image errors;
+- `problem`: `setup`, which prepares all of it once, and the `Problem` it returns.
+
+Nothing here knows how a fit is solved (calib.solve) or reported (calib.results).
+"""
+
+from .params import DEFAULT_FREE, ParamError, Params, State, ViewState, all_paths, make_state, match, select
+from .paths import ParamPath, PathError, Pattern
+from .problem import FitWarning, Problem, setup
+from .targets import FitError, Target
+
+__all__ = ["DEFAULT_FREE", "FitError", "FitWarning", "ParamError", "ParamPath", "Params",
+           "PathError", "Pattern", "Problem", "State", "Target", "ViewState", "all_paths",
+           "make_state", "match", "select", "setup"]

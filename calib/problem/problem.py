@@ -1,0 +1,194 @@
+"""A prepared fit: `setup` rasterizes every fitted view once and reduces its target to what the
+residual reads; `Problem` holds that data and evaluates the residual and the cost.
+
+    problem = setup(scene, free=["materials.*.diffuse"], targets=[image])
+    problem.cost(problem.params.start_values())
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, replace
+from functools import cached_property
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from model.lighting import generic_key, lighting_key
+from model.render import prepare
+from model.scene import Scene, resolve_lighting
+
+from ..solve.programs import compiled
+from .params import Params, State, make_state, select
+from .residual import LOSSES, Spec, ViewData, prepare_view, rows
+from .targets import FitError, Target, load_target
+
+SATURATED_WARN, SATURATED_ERROR = 0.5, 0.98
+
+
+class FitWarning(UserWarning):
+    """Fitting goes on, but the result deserves a look (e.g. many saturated pixels)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A prepared fit. views: per fitted view, its data (pytrees); targets: per fitted view,
+    its Target, kept on the host for image errors; view_ids: the scene's index of each fitted
+    view (held-out views are not fitted); prior: (values (n,), √weights (n,)) or None;
+    grouped: derivatives by column groups (calib.solve.jacobian) or plain forward mode."""
+
+    scene: Scene
+    params: Params
+    views: tuple[ViewData, ...]
+    targets: tuple[Target, ...]
+    view_ids: tuple[int, ...]
+    loss: str
+    reduce: bool
+    dtype: object
+    prior: tuple[np.ndarray, np.ndarray] | None = None
+    grouped: bool = True
+
+    @property
+    def n_values(self) -> int:
+        return sum(v.n_values for v in self.views)
+
+    @property
+    def counted(self) -> tuple[np.ndarray, ...]:
+        return tuple(t.counted for t in self.targets)
+
+    @cached_property
+    def spec(self) -> Spec:
+        return Spec(self.params.groups, self.loss, self.reduce, jnp.dtype(self.dtype).name)
+
+    @property
+    def data(self):
+        """The arrays of the fit, passed to compiled code as arguments (not constants)."""
+        prior = None if self.prior is None else tuple(jnp.asarray(a, self.dtype) for a in self.prior)
+        views = tuple(v.reduced() for v in self.views) if self.reduce else self.views
+        return views, self.params.base, prior
+
+    def residual(self, values) -> jax.Array:
+        """The residual vector at physical `values` (for diagnostics outside the solver)."""
+        x, data = jnp.asarray(values, self.dtype), self.data
+        return compiled(rows, self.spec, x, data)(x, data)
+
+    def cost(self, values) -> float:
+        """Σ r² of the full quadratic cost (reduction constants added back)."""
+        r = np.asarray(self.residual(values))
+        return float(r @ r) + self.const
+
+    @property
+    def const(self) -> float:
+        """What the reduction leaves out of Σ r² (0 for the full residual)."""
+        return sum(float(v.const) for v in self.views) if self.reduce else 0.0
+
+    def exposure(self, i: int, state: State | None = None) -> float:
+        """The exposure of fitted view i (of `state`, default the start)."""
+        state = self.params.base if state is None else state
+        return float(state.views[self.view_ids[i]].exposure)
+
+    def with_targets(self, targets=None, counted=None) -> "Problem":
+        """The same fit on other target images (per view, (H, W, 3) arrays in the views'
+        encodings) or counting other pixels (per view, (H, W) bool): only data changes, so a
+        compiled solve is reused (the reduced residual keeps its triangles; a full one changes
+        length with the pixels)."""
+        new = list(self.targets)
+        for i, t in enumerate(new):
+            if targets is not None:
+                t = replace(t, values=np.asarray(targets[i], np.float64), source=None)
+            if counted is not None:
+                t = replace(t, counted=np.asarray(counted[i], bool))
+            new[i] = t
+        views = tuple(prepare_view(v.geometry, v.eye, v.center, v.key, t, self.exposure(i),
+                                   v.weight, v.index, v.linear is not None,
+                                   np.unique(v.geometry.frags.tri[v.sel]) if self.reduce else None)
+                      for i, (v, t) in enumerate(zip(self.views, new)))
+        return replace(self, views=views, targets=tuple(new))
+
+
+def generic_flags(params: Params, state: State) -> frozenset:
+    """(light index, flag) pairs that free parameters keep general in the lighting key: a free
+    value whose field names a part of the key (model.fields' `key`) keeps it for the lights it
+    reaches (a light's own, the rig's five, or every light for a material's)."""
+    n_lights = state.first_light + len(state.lighting.lights)
+    flags = set()
+    for g in params.groups:
+        for p in g.paths:
+            flag = p.field.key
+            if flag is None:
+                continue
+            lights = {"light": [p.owner], "rig": range(state.first_light),
+                      "material": range(n_lights)}.get(p.kind, ())
+            flags.update((i, flag) for i in lights)
+    return frozenset(flags)
+
+
+def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, masks=None,
+          loss: str = "rgb", reduce: bool | None = None, dtype=jnp.float64,
+          prior: State | None = None, prior_weight: float = 1e-2,
+          generic: bool = False, grouped: bool = True) -> Problem:
+    """Prepare a fit of the paths matching `free` (and `tie`) of `scene` to its targets.
+
+    targets/masks: per fitted view (the views not held out), arrays or image paths (default:
+    the views' target/mask files). reduce: the per-triangle reduction (default: wherever it is
+    exact: loss "rgb", Gouraud or flat shading, no fitted exposure). prior: a State whose
+    values the fit is pulled toward with weight `prior_weight` (per component, in the units of
+    the residual), to fix a gauge the images cannot fix. generic: shade with `generic_key`
+    (every enabled light runs its spot, attenuation and highlight code) instead of the scene's
+    specialized `lighting_key`: the same images, to measure what specialization saves.
+    grouped=False: plain forward mode and optimistix's own LM step instead of column groups."""
+    if loss not in LOSSES:
+        raise FitError(f"loss {loss!r}; valid: {', '.join(LOSSES)}")
+    if not (np.isfinite(prior_weight) and prior_weight > 0):
+        raise FitError(f"prior weight {prior_weight!r}: must be a finite number > 0")
+    view_ids = tuple(i for i, v in enumerate(scene.views) if not v.holdout)
+    if not view_ids:
+        raise FitError(f"{scene.path or 'scene'}: every view is held out (holdout = true); "
+                       "at least one view must be fitted")
+    state = make_state(scene)
+    held = frozenset(i for i, v in enumerate(scene.views) if v.holdout)
+    params = select(state, list(free), list(tie), held)
+    exposed = {p.owner for g in params.groups for p in g.paths if p.kind == "view"}
+    exact = loss == "rgb" and scene.shade_model != "phong" and not exposed
+    if reduce and not exact:
+        raise FitError("the per-triangle reduction is exact only for the quadratic loss 'rgb', "
+                       "Gouraud or flat shading and fixed exposures; use the full residual")
+    reduce = exact if reduce is None else reduce
+    for i in exposed:
+        if scene.views[i].encoding != "linear":
+            raise FitError(f"views[{i}].exposure is free but views[{i}].encoding is "
+                           "\"display\": an exposure applies to a linear target only")
+    keep = generic_flags(params, state)
+    views, loaded = [], []
+    for k, i in enumerate(view_ids):
+        view = scene.views[i]
+        given = lambda xs: None if xs is None or k >= len(xs) else xs[k]
+        target = load_target(scene, i, given(targets), given(masks))
+        cam = view.camera
+        lighting = resolve_lighting(state.lighting, state.rig, cam.eye, cam.center)
+        key = generic_key(lighting) if generic else lighting_key(lighting, keep)
+        data = prepare_view(prepare(scene, i), cam.eye, cam.center, key, target,
+                            view.exposure, view.weight, i, i in exposed)
+        if len(data.sel) == 0:
+            raise FitError(f"views[{i}]: no counted pixel shows the scene (mask and geometry "
+                           "do not overlap)")
+        _check_saturation(np.asarray(data.target), i)
+        views.append(data)
+        loaded.append(target)
+    prior_pair = None
+    if prior is not None:
+        mean = Params(prior, params.groups).start_values()
+        prior_pair = (mean, np.full(len(mean), np.sqrt(prior_weight)))
+    return Problem(scene, params, tuple(views), tuple(loaded), view_ids, loss, reduce, dtype,
+                   prior_pair, grouped)
+
+
+def _check_saturation(y: np.ndarray, i: int) -> None:
+    saturated = float(np.mean((y >= 254.5 / 255) | (y <= 0.5 / 255)))
+    if saturated >= SATURATED_ERROR:
+        raise FitError(f"views[{i}]: {saturated:.1%} of the target's channels on the scene "
+                       "are saturated (0 or 255): clamped colors carry no information")
+    if saturated >= SATURATED_WARN:
+        warnings.warn(f"views[{i}]: {saturated:.1%} of the target's channels are saturated; "
+                      "those pixels constrain little", FitWarning, stacklevel=3)

@@ -1,0 +1,119 @@
+"""What a fit compares OpenGL's frame with: target images, their encoding and exposure, and
+the pixels that count.
+
+OpenGL's 8-bit frame goes to the display as it is, so a target is compared in display values:
+
+- encoding "display" (default): the image as shown (an sRGB PNG, a photo, a GL frame), compared
+  as is; its values must lie in [0, 1].
+- encoding "linear": scene-referred radiance (a 16-bit PNG, a float TIFF), brought to the
+  display as sRGB(clip(exposure · L, 0, 1)); `exposure` is the view's gain (default 1), a
+  parameter a fit can free (`views[N].exposure`).
+
+Counted pixels: the view's mask (nonzero = counted, e.g. a silhouette eroded where the target is
+antialiased, or a shadow mask), and, for an RGBA target, only its opaque pixels (alpha = 1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+from ..tables.io import read_image
+from .color import linear_to_srgb
+
+
+class FitError(ValueError):
+    """Fitting cannot start: a bad target or mask, or nothing to fit; the message names the
+    file or key and says why."""
+
+
+@dataclass(frozen=True)
+class Target:
+    """One view's target: `values` (H, W, 3) as stored (display values, or linear radiance),
+    `encoding`, `counted` (H, W) bool, and the file it came from (None for an array)."""
+
+    values: np.ndarray
+    encoding: str
+    counted: np.ndarray
+    source: Path | None = None
+
+    def display(self, exposure: float = 1.0) -> np.ndarray:
+        """(H, W, 3) the display values GL's frame is compared with."""
+        return to_display(self.values, self.encoding, exposure, np)
+
+
+def to_display(values, encoding: str, exposure, xp=jnp):
+    """Display values of `values` (..., 3): as they are, or sRGB(clip(exposure · values))."""
+    if encoding == "display":
+        return values
+    clipped = xp.clip(exposure * values, 0.0, 1.0)
+    return np.asarray(linear_to_srgb(clipped), np.float64) if xp is np else linear_to_srgb(clipped)
+
+
+def load_target(scene, i: int, given=None, mask=None) -> Target:
+    """View i's target: `given` (an (H, W, 3) array or an image path; default the view's
+    `target` file) with the view's encoding, and its counted pixels (`mask`: an (H, W) array
+    or image path; default the view's `mask` file)."""
+    view = scene.views[i]
+    where = f"views[{i}].target" if len(scene.views) > 1 else "target"
+    name = scene.path or "scene"
+    t = view.target if given is None else given
+    if t is None:
+        raise FitError(f"{name}: {where}: no target image; give --target IMG.png or a "
+                          "[[views]] target")
+    opaque, source = None, None
+    if isinstance(t, np.ndarray):
+        values = np.asarray(t, np.float64)
+        if values.shape != (scene.height, scene.width, 3):
+            raise FitError(f"{where}: array of shape {values.shape}; expected "
+                              f"({scene.height}, {scene.width}, 3)")
+        if not np.all(np.isfinite(values)):
+            raise FitError(f"{where}: holds non-finite values (NaN or inf)")
+    else:
+        source = Path(t)
+        try:
+            img = read_image(source, scene.width, scene.height, "target")
+        except ValueError as e:
+            raise FitError(str(e)) from None
+        values = img.rgb
+        opaque = None if img.alpha is None else img.alpha >= 1.0
+        if opaque is not None and not opaque.any():
+            raise FitError(f"{source}: every pixel of the RGBA target is transparent "
+                              "(alpha < 1): nothing to fit")
+    if view.encoding == "display" and (values.min() < 0 or values.max() > 1):
+        raise FitError(f"{source or where}: values in [{values.min():.4g}, "
+                          f"{values.max():.4g}], outside the display range [0, 1]; a "
+                          "scene-referred (linear) image needs encoding = \"linear\" in its "
+                          f"[[views]] entry (views[{i}].encoding)")
+    if view.encoding == "linear" and values.min() < 0:
+        raise FitError(f"{source or where}: negative radiance {values.min():.4g}; a linear "
+                          "target holds values >= 0")
+    counted = load_mask(scene, i, mask)
+    if opaque is not None:
+        counted = opaque if counted is None else counted & opaque
+    if counted is None:
+        counted = np.ones((scene.height, scene.width), bool)
+    return Target(values, view.encoding, counted, source)
+
+
+def load_mask(scene, i: int, given=None) -> np.ndarray | None:
+    """View i's mask as (H, W) bool (nonzero = counted), or None for every pixel."""
+    m = scene.views[i].mask if given is None else given
+    if m is None:
+        return None
+    if not isinstance(m, np.ndarray):
+        try:
+            m = read_image(m, scene.width, scene.height, "mask").rgb.max(axis=-1)
+        except ValueError as e:
+            raise FitError(str(e)) from None
+    m = np.asarray(m)
+    if m.shape != (scene.height, scene.width):
+        raise FitError(f"views[{i}].mask: shape {m.shape}; expected "
+                          f"({scene.height}, {scene.width})")
+    m = m > 0
+    if not m.any():
+        raise FitError(f"views[{i}].mask: the mask counts no pixel (every value is zero)")
+    return m

@@ -1,0 +1,18 @@
+"""The results: what a fit can and cannot tell, and the record it leaves.
+
+- `images`: the fitted images, computed once per fit;
+- `errors`: image errors a person would judge by (RMSE, CIEDE2000, SSIM, saturation);
+- `diagnosis`: identifiability (gauges, values with no effect, flat profiles), standard
+  errors and intervals;
+- `outliers`: the pixels no lighting explains, and the fit without them;
+- `record`: REPORT.json and the fitted scene's `[fit]` table, written and read;
+- `plots`: target | fit | residual, and the cost per evaluation.
+"""
+
+from .diagnosis import Diagnosis, diagnose
+from .errors import image_errors, summary
+from .images import fitted_images, view_image
+from .outliers import Outliers, find, refit
+
+__all__ = ["Diagnosis", "Outliers", "diagnose", "find", "fitted_images", "image_errors",
+           "refit", "summary", "view_image"]

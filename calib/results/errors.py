@@ -1,0 +1,58 @@
+"""How far a fitted image is from its target, as a person would judge it: RMSE and CIEDE2000
+in display values (the 8-bit frame OpenGL draws), SSIM, and how many channels saturate.
+
+    errors = image_errors(fitted, target, counted, covered)   # one view
+    summary([errors, ...])                                     # all views, by counted pixels
+"""
+
+from __future__ import annotations
+
+import jax
+import numpy as np
+
+from model.render import to_uint8
+
+from ..problem.color import delta_e_2000_srgb
+from ..solve.programs import compiled
+
+KEYS = ("rmse_255", "delta_e_mean", "delta_e_p95", "ssim", "saturated_target", "saturated_fit")
+
+
+def _delta_e(_, pred, target) -> jax.Array:
+    return delta_e_2000_srgb(pred, target)
+
+
+def delta_e(pred: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """(N,) CIEDE2000 between display colors (N, 3) and (N, 3)."""
+    return np.asarray(compiled(_delta_e, None, pred, target)(pred, target))
+
+
+def image_errors(fitted: np.ndarray, target: np.ndarray, counted: np.ndarray,
+                 covered: np.ndarray) -> dict:
+    """Errors of the 8-bit frame of `fitted` (H, W, 3) against `target` (H, W, 3) display
+    values over the `counted` (H, W) pixels; saturation over the counted pixels the scene
+    `covered` (not the background)."""
+    from skimage.metrics import structural_similarity
+
+    pred8 = to_uint8(fitted) / 255.0
+    diff = (pred8 - target)[counted] * 255
+    de = delta_e(pred8[counted], target[counted])
+    _, ssim_map = structural_similarity(pred8, target, channel_axis=2, data_range=1.0, full=True)
+    on = counted & covered
+    sat = lambda img: float(np.mean((img[on] >= 254.5 / 255) | (img[on] <= 0.5 / 255))) \
+        if on.any() else 0.0
+    return {"rmse_255": float(np.sqrt(np.mean(diff ** 2))), "delta_e_mean": float(de.mean()),
+            "delta_e_p95": float(np.percentile(de, 95)),
+            "ssim": float(ssim_map.mean(axis=-1)[counted].mean()),
+            "saturated_target": sat(target), "saturated_fit": sat(pred8),
+            "pixels": int(counted.sum())}
+
+
+def summary(views: list) -> dict:
+    """Image errors over all views, weighted by counted pixels (RMSE pooled, the 95th
+    percentile as the pixel-weighted mean of the views')."""
+    w = np.array([v["pixels"] for v in views], float)
+    w /= w.sum()
+    out = {k: float(np.sum(w * [v[k] for v in views])) for k in KEYS}
+    out["rmse_255"] = float(np.sqrt(np.sum(w * [v["rmse_255"] ** 2 for v in views])))
+    return out

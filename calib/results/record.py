@@ -1,0 +1,177 @@
+"""The record a fit leaves, written and read here only: REPORT.json and the `[fit]` table of
+the fitted scene file (FITTED.toml: the input scene with the fitted values in place, so that
+`calib render FITTED.toml` shows the fit). Both carry one schema version; their dates come
+from one clock, which honours SOURCE_DATE_EPOCH (reproducible files).
+
+    report(fit) -> dict                 write_report(path, report(fit))
+    fitted_scene_text(fit, out) -> str  read_fit(path) -> the [fit] table or None
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import tomli_w
+
+from .. import __version__
+from ..tables.io import atomic_write
+from ..tables.numbers import f32_float
+from ..tables.presets import TableError
+from .errors import summary
+
+SCHEMA = 1
+SCHEMAS = (1,)          # versions of REPORT.json and [fit] that read_fit reads
+UNCERTAINTY = ("value", "stderr", "ci_low", "ci_high", "identified")
+
+
+class RecordError(TableError):
+    """A [fit] table that cannot be read; the message names the file."""
+
+
+def now() -> str:
+    """The time a record is written, UTC, ISO 8601: SOURCE_DATE_EPOCH if set, else now."""
+    epoch = os.environ.get("SOURCE_DATE_EPOCH")
+    try:
+        t = float(epoch) if epoch else time.time()
+    except ValueError:
+        raise RecordError(f"SOURCE_DATE_EPOCH = {epoch!r}: expected seconds since 1970") from None
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t))
+
+
+def sha256(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _none_if_nan(xs) -> list:
+    return [None if not np.isfinite(x) else float(x) for x in xs]
+
+
+def parameter_table(fit) -> dict:
+    """{group label: {paths, value, stderr, ci_low, ci_high, identified}} per free group."""
+    out, d = {}, fit.diagnosis
+    for g, s in fit.problem.params.slices():
+        out[g.label] = {
+            "paths": [str(p) for p in g.paths],
+            "value": [f32_float(v) for v in fit.values[s]],
+            "stderr": _none_if_nan(d.stderr[s]),
+            "ci_low": _none_if_nan(d.ci_low[s]),
+            "ci_high": _none_if_nan(d.ci_high[s]),
+            "identified": [bool(b) for b in d.identified[s]],
+        }
+    return out
+
+
+def report(fit) -> dict:
+    """The REPORT.json content of a calib.fit.Fit."""
+    sol, d, problem = fit.solution, fit.diagnosis, fit.problem
+    rep = {
+        "schema": SCHEMA, "toolkit": __version__, "date": now(),
+        "scene": None if fit.scene.path is None else str(fit.scene.path),
+        "targets": [{"path": str(t.source), "sha256": sha256(t.source)}
+                    for t in problem.targets if t.source is not None],
+        "solver": {"name": sol.solver, "status": sol.status, "success": sol.success,
+                   "steps": sol.steps, "loss": problem.loss, "reduced": problem.reduce,
+                   "dtype": str(np.dtype(problem.dtype)), "cost_start": sol.start_cost,
+                   "cost": sol.cost},
+        "seconds": {"compile": sol.compile_s, "run": sol.run_s},
+        "parameters": parameter_table(fit),
+        "unidentified": d.unidentified,
+        "no_effect": d.no_effect,
+        "flat_profile": d.flat,
+        "profiles": d.profiles,
+        "noise_sigma_255": float(np.sqrt(d.sigma2) * 255),
+        "image_errors": summary(d.views),
+        "views": [{"view": i, **e} for i, e in zip(problem.view_ids, d.views)],
+        "holdout": [{"view": i, **e} for i, e in fit.holdout.items()],
+    }
+    if fit.holdout:
+        rep["holdout_errors"] = summary(list(fit.holdout.values()))
+    if fit.outliers is not None:
+        o = fit.outliers
+        rep["outliers"] = {"pixels": o.pixels, "fraction": o.fraction,
+                           "threshold_255": 255 * o.threshold, "excluded": o.excluded}
+    return rep
+
+
+def write_report(path, rep: dict) -> None:
+    atomic_write(path, json.dumps(rep, indent=2) + "\n")
+
+
+def _table_of(doc: dict, path, first_light: int) -> dict:
+    """The raw scene-file table that holds parameter path `path` (calib.problem.ParamPath);
+    first_light: the GL index of the scene's first [[lights]] entry."""
+    if path.kind == "light":
+        return doc["lights"][path.owner - first_light]
+    if path.kind == "material":
+        table = doc["materials"][path.owner]
+        return table.setdefault("back", {}) if path.back else table
+    if path.kind == "view":
+        return doc["views"][path.owner]
+    return doc.setdefault(path.kind, {})
+
+
+def fitted_scene_text(fit, out_path) -> str:
+    """The input scene file with fitted values in place (all components of each fitted leaf,
+    as float32), paths re-based for `out_path`, and a [fit] table (provenance, image errors,
+    per-parameter uncertainty)."""
+    scene_path, out_path = Path(fit.scene.path), Path(out_path)
+    doc = tomllib.loads(scene_path.read_text())
+    for g in fit.problem.params.groups:
+        for p in g.paths:
+            leaf = np.asarray(p.get(fit.state))
+            _table_of(doc, p, fit.scene.first_light)[p.name] = (f32_float(leaf) if leaf.ndim == 0 else
+                                         [f32_float(x) for x in leaf])
+    rebase = lambda p: os.path.relpath((scene_path.parent / p).resolve(), out_path.parent.resolve())
+    for obj in doc.get("objects", []):
+        if obj.get("mesh", "").lower().endswith(".obj"):
+            obj["mesh"] = rebase(obj["mesh"])
+    for view in doc.get("views", []):
+        for k in ("target", "mask"):
+            if k in view:
+                view[k] = rebase(view[k])
+    rep = report(fit)
+    nan = lambda v: [float("nan") if x is None else x for x in v]
+    doc["fit"] = {"schema": SCHEMA, "toolkit": __version__, "date": rep["date"],
+                  "scene": str(scene_path), "targets": rep["targets"],
+                  "status": rep["solver"]["status"], "steps": rep["solver"]["steps"],
+                  "loss": rep["solver"]["loss"], "image_errors": rep["image_errors"],
+                  **({"holdout_errors": rep["holdout_errors"]} if fit.holdout else {}),
+                  "parameters": {p: {"value": e["value"], "stderr": nan(e["stderr"]),
+                                     "ci_low": nan(e["ci_low"]), "ci_high": nan(e["ci_high"]),
+                                     "identified": e["identified"]}
+                                 for e in rep["parameters"].values() for p in e["paths"]}}
+    return tomli_w.dumps(doc)
+
+
+def read_fit(path) -> dict | None:
+    """The validated `[fit]` table of a fitted scene file, or None. Parameter entries have every
+    field as a list (a scalar parameter is a list of one)."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as f:
+            fit = tomllib.load(f).get("fit")
+    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise RecordError(f"{path}: cannot read the fitted scene ({e})") from None
+    if fit is None:
+        return None
+    if not isinstance(fit, dict):
+        raise RecordError(f"{path}: [fit] must be a table")
+    if fit.get("schema") not in SCHEMAS or isinstance(fit.get("schema"), bool):
+        raise RecordError(f"{path}: [fit].schema = {fit.get('schema')!r} is not a supported "
+                          f"version; supported versions: {', '.join(map(str, SCHEMAS))}")
+    params, entries = {}, fit.get("parameters", {})
+    if not isinstance(entries, dict):
+        raise RecordError(f"{path}: [fit.parameters] must be a table of parameter paths")
+    for name, entry in entries.items():
+        bad = set(entry) - set(UNCERTAINTY) if isinstance(entry, dict) else {"(not a table)"}
+        if bad or "value" not in entry:
+            raise RecordError(f"{path}: [fit.parameters.{name!r}] needs 'value' and may have "
+                              f"{', '.join(UNCERTAINTY[1:])}; got {sorted(bad) or 'no value'}")
+        params[name] = {k: v if isinstance(v, list) else [v] for k, v in entry.items()}
+    return {**{k: v for k, v in fit.items() if k != "parameters"}, "parameters": params}

@@ -1,0 +1,17 @@
+"""The solve: how a Problem's free values are found.
+
+- `jacobian`: the residual's Jacobian by groups of columns that share no row;
+- `descent`: Levenberg–Marquardt's damped step from those groups;
+- `solvers`: the optimistix solvers a fit can run;
+- `programs`: compiled programs, kept within a process and across processes;
+- `start`: the starting point (a shininess scan with the colors projected out) and the cost's
+  profile along each shininess;
+- `solve`: `solve(problem) -> Solution`, the whole solve as one compiled program.
+"""
+
+from .solve import RESULT_NAMES, Solution, SolveError, config, jacobian, solve, state_of
+from .solvers import SOLVERS
+from .start import Profile, initial_values, profiles
+
+__all__ = ["Profile", "RESULT_NAMES", "SOLVERS", "Solution", "SolveError", "config",
+           "initial_values", "jacobian", "profiles", "solve", "state_of"]

@@ -1,0 +1,229 @@
+"""The solve: one compiled optimistix least-squares solve over the unconstrained vector `u`
+(calib.problem.params), with derivatives by column groups (calib.solve.jacobian).
+
+    solution = solve(problem, solver="lm", start=initial_values(problem))
+
+The whole solve is one program (Marquardt's column scaling at the start, the iterations, the
+costs), compiled once per static configuration and argument shapes and kept across processes
+with a cache folder (calib.solve.programs); compile and run times are reported apart.
+"""
+
+from __future__ import annotations
+
+import itertools
+import threading
+import time
+import weakref
+from dataclasses import dataclass, field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optimistix as optx
+
+from ..problem.params import Params, State
+from ..problem.residual import Spec
+from ..problem.residual import rows as plain_rows
+from . import jacobian as grouping
+from .descent import GroupedDampedNewton
+from .programs import compiled
+from .solvers import SOLVERS, method
+
+
+class SolveError(ValueError):
+    """A solve that cannot start: an unknown solver or a bad option."""
+
+
+@dataclass(frozen=True)
+class Config:
+    """The static part of a solve's residual (hashable): the residual's Spec and
+    calib.solve.jacobian's column groups (touch, colors, classes; colors None: plain
+    forward mode)."""
+
+    spec: Spec
+    touch: tuple = ()
+    colors: tuple | None = None
+    classes: tuple = ()
+
+
+_CONFIGS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def config(problem) -> Config:
+    """The Config of `problem` (its column groups are found once per problem)."""
+    if problem not in _CONFIGS:
+        touch = grouping.touches(problem.params)
+        colors, classes = grouping.coloring(touch, problem.views, problem.reduce)
+        _CONFIGS[problem] = Config(problem.spec, touch, colors if problem.grouped else None,
+                                   classes)
+    return _CONFIGS[problem]
+
+
+def rows(config: Config, values: jax.Array, data, structure=None) -> jax.Array:
+    """The residual vector for physical `values` (n,); data = (views, base State, prior).
+    Its derivatives come from config.colors' grouped tangents where set; structure:
+    `structure_of(config, data)` computed once by the caller (a solve, outside its loop), else
+    computed where a derivative needs it."""
+    fn = lambda v: plain_rows(config.spec, v, data)
+    if config.colors is None:
+        return fn(values)
+    return grouping.grouped(fn, config.colors, _lazy(config, data, structure))(values)
+
+
+def structure_of(config: Config, data) -> tuple:
+    """(Units, P (classes, groups, n)) of calib.solve.jacobian."""
+    views, _, prior = data
+    n_prior = 0 if prior is None else len(prior[0])
+    P = grouping.selection(config.touch, config.colors, config.classes, n_prior)
+    return grouping.units(config.classes, views, config.spec.reduce, n_prior), P
+
+
+def _lazy(config: Config, data, structure):
+    """() -> structure, computing `structure_of` only when called, where none was given."""
+    return (lambda: structure_of(config, data)) if structure is None else (lambda: structure)
+
+
+def jacobian_rows(config: Config, values: jax.Array, data, structure=None) -> jax.Array:
+    """(rows, n) ∂rows/∂values by forward mode (n is small, rows large): from the grouped
+    columns where config.colors is set (structure as in `rows`)."""
+    if config.colors is None:
+        return jax.jacfwd(rows, argnums=1)(config, values, data)
+    return grouping.expand(lambda v: plain_rows(config.spec, v, data), config.colors,
+                           _lazy(config, data, structure), values)
+
+
+def jacobian(problem, values) -> np.ndarray:
+    """(rows, n) Jacobian of the residual with respect to the physical values."""
+    x, data = jnp.asarray(values, problem.dtype), problem.data
+    return np.asarray(compiled(jacobian_rows, config(problem), x, data)(x, data))
+
+
+@dataclass
+class Solution:
+    """values (n,) physical fitted values, in `problem.params` order; state: the fitted State;
+    history: the cost at every residual evaluation (when progress was asked for)."""
+
+    problem: object
+    values: np.ndarray
+    state: State
+    status: str
+    success: bool
+    steps: int
+    compile_s: float
+    run_s: float
+    cost: float
+    start_cost: float
+    solver: str
+    history: list = field(default_factory=list)
+
+
+RESULT_NAMES = ("successful", "max_steps_reached", "nonlinear_divergence", "singular",
+                "nonlinear_max_steps_reached", "breakdown", "stagnation", "nonfinite",
+                "nonfinite_input", "conlim")
+RESULT_NAMES = tuple(n for n in RESULT_NAMES if hasattr(optx.RESULTS, n))
+
+# progress sinks of the solves running now, by token: the compiled program calls back with
+# its token and the cost, which reaches the sink its caller passed (re-entrant, thread-safe)
+_SINKS: dict[int, object] = {}
+_TOKENS = itertools.count(1)
+_LOCK = threading.Lock()
+
+
+def _report(token, cost) -> None:
+    sink = _SINKS.get(int(token))
+    if sink is not None:
+        sink(float(cost))
+
+
+def _fit_program(static: tuple, u0: jax.Array, data, token: jax.Array) -> tuple:
+    """The whole solve as one program: Marquardt's column scaling at u0, the optimistix
+    solve on x = u / scale, and the costs. Returns (u, result code (index into
+    RESULT_NAMES; len = failed), steps, Σr² at the end, Σr² at the start)."""
+    cfg, solver, max_steps, rtol, atol, progress = static
+    params = Params(data[1], cfg.spec.groups)
+    # the rows' classes (from data only) once, not at every linearization inside the loop
+    structure = None if cfg.colors is None else structure_of(cfg, data)
+
+    def rows_u(u):
+        return rows(cfg, params.values(u), data, structure)
+
+    # the solver then sees columns of unit norm at the start: its damping treats a shininess
+    # and a color alike
+    # (the values are elementwise in u: ∂rows/∂u = ∂rows/∂values · diag(∂values/∂u))
+    dv_du = jax.jvp(params.values, (u0,), (jnp.ones_like(u0),))[1]
+    norms = jnp.linalg.norm(jacobian_rows(cfg, params.values(u0), data, structure) * dv_du,
+                            axis=0)
+    live = norms > 1e-12 * jnp.maximum(norms.max(), 1e-300)
+    scale = jnp.where(live, 1.0 / jnp.where(live, norms, 1.0), 1.0).astype(u0.dtype)
+
+    def fn(x, _):
+        r = rows_u(x * scale)
+        if progress:
+            jax.debug.callback(_report, token, jnp.sum(r * r))
+        return r
+
+    descent = None
+    if solver == "lm" and structure is not None:  # LM's JᵀJ from the grouped columns
+        unit, P = structure
+        descent = GroupedDampedNewton(jnp.asarray(grouping.seeds(cfg.colors)), unit,
+                                      jnp.asarray(P))
+    sol = optx.least_squares(fn, method(solver, rtol, atol, descent), u0 / scale,
+                             max_steps=max_steps, throw=False)
+    u = sol.value * scale
+    found = jnp.stack([sol.result == getattr(optx.RESULTS, n) for n in RESULT_NAMES])
+    code = jnp.where(found.any(), jnp.argmax(found), len(RESULT_NAMES))
+    cost = lambda u: jnp.sum(rows_u(u) ** 2)
+    return u, code, sol.stats["num_steps"], cost(u), cost(u0)
+
+
+def solve(problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
+          atol: float = 1e-8, start=None, progress=None) -> Solution:
+    """Run the fit. `start`: physical start values (default: the scene's); `progress`: a
+    callable receiving the cost at every residual evaluation (e.g. to update a progress bar).
+
+    The compiled solve is kept per static configuration and argument shapes: fitting other
+    targets of the same scene (`Problem.with_targets`) compiles nothing (compile_s = 0); with
+    a cache folder (calib.solve.programs) a later process neither traces nor compiles it."""
+    if solver not in SOLVERS:
+        raise SolveError(f"solver {solver!r}; valid: {', '.join(SOLVERS)}")
+    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
+        raise SolveError(f"max_steps = {max_steps!r}: must be an integer >= 1")
+    params, dtype = problem.params, problem.dtype
+    start = params.start_values() if start is None else np.asarray(start, np.float64)
+    if start.shape != (params.size,) or not np.all(np.isfinite(start)):
+        raise SolveError(f"start values: expected {params.size} finite numbers, got "
+                         f"{start.shape} {'with non-finite values' if start.size else ''}")
+    u0 = jnp.asarray(params.u_of(start), dtype)
+    data = problem.data
+    static = (config(problem), solver, max_steps, rtol, atol, progress is not None)
+    history = []
+    with _LOCK:
+        token = next(_TOKENS)
+    if progress is not None:
+        _SINKS[token] = lambda c: (history.append(c), progress(c))
+    tok = jnp.asarray(token, jnp.int32)
+    try:
+        t0 = time.perf_counter()
+        program = compiled(_fit_program, static, u0, data, tok, persist=progress is None)
+        t1 = time.perf_counter()
+        u, code, steps, cost, start_cost = jax.block_until_ready(program(u0, data, tok))
+        t2 = time.perf_counter()
+    finally:
+        _SINKS.pop(token, None)
+    values = params.values(np.asarray(u, np.float64))
+    code = int(code)
+    status = RESULT_NAMES[code] if code < len(RESULT_NAMES) else "failed"
+    return Solution(problem, values, state_of(params, values, dtype), status, code == 0,
+                    int(steps), t1 - t0, t2 - t1, float(cost) + problem.const,
+                    float(start_cost) + problem.const, solver, history)
+
+
+def _state(groups: tuple, base: State, values: jax.Array) -> State:
+    return Params(base, groups).state(values)
+
+
+def state_of(params: Params, values, dtype) -> State:
+    """The State with physical `values` (n,) in place (compiled: ~100 leaf updates; its
+    output, a State, is no plain tuple, so it is not kept across processes)."""
+    x = jnp.asarray(values, dtype)
+    return compiled(_state, params.groups, params.base, x, persist=False)(params.base, x)

@@ -1,0 +1,77 @@
+"""A scene file's `[[objects]]` entry -> Mesh: an OBJ file or a built-in shape, placed
+(`scale`, then `translate`) and optionally subdivided (`subdivide = k` splits every triangle
+into k², `max_edge = L` picks the smallest k that makes every edge at most L long).
+
+Sizes are checked before anything is allocated: a mesh of more than MAX_TRIANGLES triangles
+(after subdivision) is refused with the count and the limit.
+"""
+
+from __future__ import annotations
+
+import inspect
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from . import mesh as meshes
+from .mesh import Mesh, MeshError
+from .subdivide import count_for, subdivide
+
+MAX_TRIANGLES = 4_000_000   # about 1 KB per triangle while a view is prepared: ~4 GB
+OBJECT_KEYS = {"mesh": str, "material": str, "params": dict, "crease_angle": float,
+               "scale": float, "translate": "xyz", "subdivide": "count", "max_edge": float}
+
+
+def load_object(values: dict, base: Path) -> Mesh:
+    """The Mesh of one checked `[[objects]]` table (model.scene.read_table); paths resolve
+    against `base`. Raises MeshError or ValueError naming the key."""
+    from . import shapes  # noqa: PLC0415  (procedural shapes are only needed here)
+
+    if "mesh" not in values:
+        raise MeshError(f"mesh: missing; give an OBJ path or one of the built-in shapes "
+                        f"{', '.join(shapes.SHAPES)}")
+    ref, material = values["mesh"], values.get("material", "default")
+    crease = values.get("crease_angle", 30.0)
+    if not 0.0 <= crease <= 180.0:
+        raise MeshError(f"crease_angle = {crease}: must be in [0, 180] degrees")
+    scale = values.get("scale", 1.0)
+    if not scale > 0:
+        raise MeshError(f"scale = {scale}: must be > 0")
+    if ref.lower().endswith(".obj"):
+        if "params" in values:
+            raise MeshError("params: only built-in shapes take params")
+        m = meshes.load_obj(base / ref, material, crease)
+    else:
+        if ref not in shapes.SHAPES:
+            raise MeshError(f"mesh = {ref!r}: not an .obj path and not a built-in shape; "
+                            f"shapes: {', '.join(shapes.SHAPES)}")
+        params = dict(values.get("params", {}))
+        if "material" in values:
+            if "material" not in inspect.signature(shapes.SHAPES[ref]).parameters:
+                raise MeshError(f"material: the built-in shape {ref!r} has its own materials; "
+                                "define them under [materials] instead")
+            params["material"] = material
+        m = shapes.make_shape(ref, **params)
+    offset = np.asarray(values.get("translate", (0.0, 0.0, 0.0)))
+    m = replace(m, positions=m.positions * scale + offset)
+    return _subdivided(m, values)
+
+
+def _subdivided(m: Mesh, values: dict) -> Mesh:
+    if "subdivide" in values and "max_edge" in values:
+        raise MeshError("subdivide and max_edge: give one of them")
+    k = values.get("subdivide", 1)
+    if "max_edge" in values:
+        if not values["max_edge"] > 0:
+            raise MeshError(f"max_edge = {values['max_edge']}: must be > 0")
+        k = count_for(m, values["max_edge"])
+    check_size(len(m.triangles) * k * k, f"subdivide = {k}" if k > 1 else "mesh")
+    return subdivide(m, k)
+
+
+def check_size(triangles: int, what: str) -> None:
+    """MeshError when a mesh of `triangles` triangles exceeds MAX_TRIANGLES."""
+    if triangles > MAX_TRIANGLES:
+        raise MeshError(f"{what}: {triangles:,} triangles; at most {MAX_TRIANGLES:,} "
+                        "(about 1 KB each while a view is prepared)")
