@@ -27,7 +27,7 @@ from .results.diagnosis import Diagnosis, diagnose
 from .results.errors import image_errors
 from .results.images import fitted_images, view_image
 from .results.outliers import Outliers, find, refit
-from .solve.solve import Solution, solve
+from .solve.least_squares import Solution, solve
 from .solve.start import initial_values
 
 PRIORS = ("thesis",)

@@ -40,27 +40,15 @@ import numpy as np
 import tomli_w
 
 import model  # noqa: F401  (float64)
-from calib import aot
-from calib import fit as fit_module
-from calib.fit import setup, solve
-from calib.params import Params, make_state
+from calib import DEFAULT_FREE, Params, make_state, setup, solve
+from calib.solve import least_squares, programs
+from examples.scenes import at_defaults, doc
 from model import loads_scene, render, to_uint8
-from tests.test_fit import ALL, SPOT, defaults  # the fitting tests' scene and helpers
 
+ALL = list(DEFAULT_FREE)
+SPOT, HIGHLIGHT = doc("spot"), doc("highlight")   # examples/scenes/*.toml
 COST_RTOL = 1e-6
 VALUE_TOL = 1e-3
-
-HIGHLIGHT = {  # one painted sphere, one white positional light up and to the right of the eye
-    "viewport": {"width": 96, "height": 96},
-    "camera": {"fovy": 30.0, "near": 1.0, "far": 20.0, "eye": [0.0, 0.0, 5.0],
-               "center": [0, 0, 0]},
-    "light_model": {"ambient": [0.2, 0.2, 0.2, 1], "local_viewer": True},
-    "materials": {"paint": {"ambient": [0.3, 0.15, 0.1, 1], "diffuse": [0.6, 0.3, 0.2, 1],
-                            "specular": [0.5, 0.5, 0.45, 1], "shininess": 24.0}},
-    "lights": [{"position": [2.0, 2.5, 4.0, 1.0], "frame": "world", "diffuse": [1, 1, 1, 1],
-                "specular": [1, 1, 1, 1]}],
-    "objects": [{"mesh": "sphere", "material": "paint",
-                 "params": {"radius": 1.0, "segments": 48, "rings": 24}}]}
 
 CASES = {
     "spot": (SPOT, ["materials.*.ambient", "materials.*.diffuse"]),
@@ -81,7 +69,7 @@ def make_problem(doc: dict, free: list[str], quantize: bool = True):
     img = render(truth, dtype=np.float64)
     target = to_uint8(img) / 255.0 if quantize else np.asarray(img, np.float64)
     fields = sorted({p.rsplit(".", 1)[1] for p in free if p.startswith("materials.")})
-    problem = setup(defaults(truth, fields), free, targets=[target])
+    problem = setup(at_defaults(truth, fields), free, targets=[target])
     true = Params(make_state(truth), problem.params.groups).start_values()
     return problem, true
 
@@ -98,7 +86,7 @@ def run_starts(problem, starts: np.ndarray) -> dict:
     """Fit from every row of `starts`; values (n, p), costs, status, steps, seconds, and
     how many solves compiled (one at most: every start reuses the compiled solve)."""
     out = {"values": [], "cost": [], "status": [], "steps": [], "seconds": [], "compile_s": 0.0}
-    cached = aot.count(fit_module._fit_program)      # compiled solves so far
+    cached = programs.count(least_squares.fit_program)      # compiled solves so far
     for s in starts:
         t0 = time.perf_counter()
         r = solve(problem, start=s)
@@ -108,7 +96,7 @@ def run_starts(problem, starts: np.ndarray) -> dict:
         out["cost"].append(r.cost)
         out["status"].append(r.status)
         out["steps"].append(r.steps)
-    out["compiles"] = aot.count(fit_module._fit_program) - cached
+    out["compiles"] = programs.count(least_squares.fit_program) - cached
     out["values"] = np.array(out["values"])
     out["cost"] = np.array(out["cost"])
     return out

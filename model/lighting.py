@@ -89,12 +89,20 @@ def generic_key(lighting: Lighting) -> LightingKey:
     return LightingKey(keys, lighting.light_model.local_viewer, lighting.light_model.two_side)
 
 
-def _normalize(v: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """(unit v, |v|) along the last axis; a zero vector gives (0, 0) with zero gradients."""
-    n2 = jnp.sum(v * v, axis=-1, keepdims=True)
-    ok = n2 > 0
-    norm = jnp.sqrt(jnp.where(ok, n2, 1.0))
-    return jnp.where(ok, v / norm, 0.0), jnp.where(ok, norm, 0.0)
+def normalize(v: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(unit v, |v|) along the last axis; a zero vector gives (0, 0) with zero gradients.
+
+    v is first divided by its largest component, so the square root is taken of a number in
+    [1, 3]: XLA's CPU code computes 1/sqrt with a fast approximation that goes wrong for tiny
+    arguments (float32: |v| = 3.5e-8 came out 2.1 times too long, so n·h = 2.1 and
+    (n·h)^128 = inf; a vertex at the eye with the light straight behind it, VP + VE ≈ 0), and
+    v·v itself underflows for |v| < 1e-19. A largest component below the smallest normal float
+    counts as zero (subnormals are flushed in some operations and not in others)."""
+    m = jnp.max(jnp.abs(v), axis=-1, keepdims=True)
+    ok = m > jnp.finfo(m.dtype).tiny
+    u = v / jnp.where(ok, m, 1.0)
+    norm = jnp.sqrt(jnp.where(ok, jnp.sum(u * u, axis=-1, keepdims=True), 1.0))
+    return jnp.where(ok, u / norm, 0.0), jnp.where(ok, m * norm, 0.0)
 
 
 def safe_pow(x: jax.Array, s: jax.Array) -> jax.Array:
@@ -172,9 +180,9 @@ def _shade(key, lighting, eye_positions, eye_normals, material, modelview, mater
         return (-1.0 if side else 1.0) if isinstance(side, bool) else \
             jnp.where(jnp.asarray(side)[:, None], -1.0, 1.0).astype(dtype)
 
-    n, _ = _normalize(eye_normals)
+    n, _ = normalize(eye_normals)
     if key.local_viewer:
-        ve, _ = _normalize(-eye_positions)
+        ve, _ = normalize(-eye_positions)
     else:
         ve = jnp.array([0.0, 0.0, 1.0], dtype)
     signs = [sign(side) for side in sides]
@@ -185,25 +193,25 @@ def _shade(key, lighting, eye_positions, eye_normals, material, modelview, mater
             continue
         pos, spot_dir = _eye_light(light, modelview, dtype)
         if lk.directional:
-            vp, _ = _normalize(pos[:3])
+            vp, _ = normalize(pos[:3])
             vp = jnp.broadcast_to(vp, eye_positions.shape)
             dist = None
         else:
-            vp, dist = _normalize(pos[:3] / pos[3] - eye_positions)
+            vp, dist = normalize(pos[:3] / pos[3] - eye_positions)
         scale = jnp.ones(eye_positions.shape[:1] + (1,), dtype)
         if lk.attenuated:
             den = (light.constant_attenuation + light.linear_attenuation * dist
                    + light.quadratic_attenuation * dist * dist)
             scale = scale / jnp.maximum(den, ATTENUATION_FLOOR)
         if lk.spot:
-            sd, _ = _normalize(spot_dir)
+            sd, _ = normalize(spot_dir)
             t = jnp.maximum(jnp.sum(-vp * sd, axis=-1, keepdims=True), 0.0)
             inside = t > jnp.maximum(jnp.cos(jnp.deg2rad(light.spot_cutoff)), 0.0)
             cone = jnp.where(inside, safe_pow(t, light.spot_exponent), 0.0)
             scale = scale * jnp.where(light.spot_cutoff == 180.0, 1.0, cone)
         ndl = jnp.sum(n * vp, axis=-1, keepdims=True)
         if lk.specular:
-            h, _ = _normalize(vp + ve)
+            h, _ = normalize(vp + ve)
             ndh = jnp.sum(n * h, axis=-1, keepdims=True)
         for k, sg in enumerate(signs):
             acc[k][0] = acc[k][0] + scale * light.ambient[:3]

@@ -15,8 +15,12 @@ from pathlib import Path
 import numpy as np
 
 from . import mesh as meshes
-from .mesh import Mesh, MeshError
+from .mesh import Mesh
 from .subdivide import count_for, subdivide
+
+class ObjectError(ValueError):
+    """A bad `[[objects]]` key; the message starts with the key."""
+
 
 MAX_TRIANGLES = 4_000_000   # about 1 KB per triangle while a view is prepared: ~4 GB
 OBJECT_KEYS = {"mesh": str, "material": str, "params": dict, "crease_angle": float,
@@ -25,31 +29,32 @@ OBJECT_KEYS = {"mesh": str, "material": str, "params": dict, "crease_angle": flo
 
 def load_object(values: dict, base: Path) -> Mesh:
     """The Mesh of one checked `[[objects]]` table (model.scene.read_table); paths resolve
-    against `base`. Raises MeshError or ValueError naming the key."""
+    against `base`. Raises ObjectError naming the key, or MeshError (an OBJ file's line) or
+    ValueError (a shape's parameter)."""
     from . import shapes  # noqa: PLC0415  (procedural shapes are only needed here)
 
     if "mesh" not in values:
-        raise MeshError(f"mesh: missing; give an OBJ path or one of the built-in shapes "
+        raise ObjectError(f"mesh: missing; give an OBJ path or one of the built-in shapes "
                         f"{', '.join(shapes.SHAPES)}")
     ref, material = values["mesh"], values.get("material", "default")
     crease = values.get("crease_angle", 30.0)
     if not 0.0 <= crease <= 180.0:
-        raise MeshError(f"crease_angle = {crease}: must be in [0, 180] degrees")
+        raise ObjectError(f"crease_angle = {crease}: must be in [0, 180] degrees")
     scale = values.get("scale", 1.0)
     if not scale > 0:
-        raise MeshError(f"scale = {scale}: must be > 0")
+        raise ObjectError(f"scale = {scale}: must be > 0")
     if ref.lower().endswith(".obj"):
         if "params" in values:
-            raise MeshError("params: only built-in shapes take params")
+            raise ObjectError("params: only built-in shapes take params")
         m = meshes.load_obj(base / ref, material, crease)
     else:
         if ref not in shapes.SHAPES:
-            raise MeshError(f"mesh = {ref!r}: not an .obj path and not a built-in shape; "
+            raise ObjectError(f"mesh = {ref!r}: not an .obj path and not a built-in shape; "
                             f"shapes: {', '.join(shapes.SHAPES)}")
         params = dict(values.get("params", {}))
         if "material" in values:
             if "material" not in inspect.signature(shapes.SHAPES[ref]).parameters:
-                raise MeshError(f"material: the built-in shape {ref!r} has its own materials; "
+                raise ObjectError(f"material: the built-in shape {ref!r} has its own materials; "
                                 "define them under [materials] instead")
             params["material"] = material
         m = shapes.make_shape(ref, **params)
@@ -60,18 +65,18 @@ def load_object(values: dict, base: Path) -> Mesh:
 
 def _subdivided(m: Mesh, values: dict) -> Mesh:
     if "subdivide" in values and "max_edge" in values:
-        raise MeshError("subdivide and max_edge: give one of them")
+        raise ObjectError("subdivide and max_edge: give one of them")
     k = values.get("subdivide", 1)
     if "max_edge" in values:
         if not values["max_edge"] > 0:
-            raise MeshError(f"max_edge = {values['max_edge']}: must be > 0")
+            raise ObjectError(f"max_edge = {values['max_edge']}: must be > 0")
         k = count_for(m, values["max_edge"])
     check_size(len(m.triangles) * k * k, f"subdivide = {k}" if k > 1 else "mesh")
     return subdivide(m, k)
 
 
 def check_size(triangles: int, what: str) -> None:
-    """MeshError when a mesh of `triangles` triangles exceeds MAX_TRIANGLES."""
+    """ObjectError when a mesh of `triangles` triangles exceeds MAX_TRIANGLES."""
     if triangles > MAX_TRIANGLES:
-        raise MeshError(f"{what}: {triangles:,} triangles; at most {MAX_TRIANGLES:,} "
+        raise ObjectError(f"{what}: {triangles:,} triangles; at most {MAX_TRIANGLES:,} "
                         "(about 1 KB each while a view is prepared)")

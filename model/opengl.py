@@ -23,7 +23,7 @@ from .state import MAX_LIGHTS, Lighting, Material, validate
 _GL = None  # (OpenGL.GL, OpenGL.osmesa, OpenGL.arrays) once imported
 
 
-def _gl():
+def gl():
     """Import PyOpenGL on the OSMesa platform (once); RuntimeError when that is impossible."""
     global _GL
     if _GL is None:
@@ -112,7 +112,7 @@ class GLRenderer:
         self._geom: _Geometry | None = None
 
     def _make_current(self):
-        GL, osmesa, arrays = _gl()
+        GL, osmesa, arrays = gl()
         if self._ctx is None:
             try:
                 ctx = osmesa.OSMesaCreateContextExt(osmesa.OSMESA_RGBA, 24, 0, 0, None)
@@ -239,6 +239,11 @@ class GLRenderer:
 
 
 _RENDERERS: dict[tuple[int, int], GLRenderer] = {}
+
+
+def available() -> None:
+    """Raise RuntimeError, saying why, when real OpenGL through OSMesa cannot be used."""
+    gl()
 
 
 def render_gl(scene, view: int = 0, lighting: Lighting | None = None) -> np.ndarray:

@@ -17,7 +17,7 @@ import numpy as np
 from .camera import Camera, CameraError
 from .fields import FIELDS, MAX_LIGHTS
 from .mesh import Mesh, MeshError, merge
-from .objects import OBJECT_KEYS, load_object
+from .objects import OBJECT_KEYS, ObjectError, load_object
 from .presets import PresetError, preset
 from .rig import RIG_LIGHTS, Rig
 from .state import Light, Lighting, LightModel, Material, StateError, validate
@@ -274,6 +274,10 @@ def _mesh(objects: list, base: Path, name: str, materials: tuple[str, ...]) -> M
         where = f"{name}: objects[{i}]"
         try:
             m = load_object(read_table(t, "object", where), base)
+        except ObjectError as e:
+            raise SceneError(f"{where}.{e}") from None
+        except SceneError:
+            raise
         except (MeshError, ValueError, TypeError) as e:
             raise SceneError(f"{where}: {e}") from None
         missing = [n for n in m.material_names if n not in materials]

@@ -1,21 +1,40 @@
-"""Shared test setup: float64 available, and real OpenGL (Mesa through OSMesa) required.
+"""Shared test setup: float64 available, real OpenGL (Mesa through OSMesa) required, property
+tests reproducible, and one compilation cache for the whole session.
 
-In CI (CI=true) a missing OSMesa is a failure, not a skip: the oracle tests are the truth."""
+- In CI (CI=true) a missing OSMesa is a failure, not a skip: the oracle tests are the truth.
+- Hypothesis runs the "ci" profile unless HYPOTHESIS_PROFILE says otherwise: derandomized and
+  without the example database, so a test run passes or fails the same way on every machine
+  (never by the luck of a draw). The wider random exploration is
+  `HYPOTHESIS_PROFILE=explore STRESS_FACTOR=10 python -m pytest tests/test_stress.py`
+  (docs/developer.md).
+- The command-line tests share one persistent compilation cache (CALIB_CACHE) for the
+  session, so each program is compiled once, not in every `calib` process.
+"""
 
 import os
+import tempfile
+from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 import model  # noqa: F401  (enables jax float64)
+
+settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
+settings.register_profile("explore", derandomize=False, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+_CACHE = tempfile.TemporaryDirectory(prefix="calib-test-cache-")
+os.environ.setdefault("CALIB_CACHE", str(Path(_CACHE.name) / "jax"))
 
 
 @pytest.fixture(scope="session")
 def gl():
     """`render_gl(scene, view=0, lighting=None) -> (H, W, 3) uint8` from real OpenGL."""
-    from model.opengl import _gl, render_gl
+    from model.opengl import available, render_gl
 
     try:
-        _gl()
+        available()
     except RuntimeError as e:
         if os.environ.get("CI"):
             raise

@@ -11,7 +11,7 @@ import pytest  # noqa: E402
 from hypothesis import assume, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from calib import color as C  # noqa: E402
+from calib.problem import color as C  # noqa: E402
 
 # Tests jit everything with cheap XLA CPU compiles (2-3x faster to compile; eager op-by-op
 # compiles are slower still). test_eager_equals_jit covers eager and default-jit use.

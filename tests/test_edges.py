@@ -27,7 +27,8 @@ def shade1(lights, P, N, mat: Material, dtype, local_viewer=False, two_side=Fals
     """Colors of eye-space vertices P (V, 3), normals N (V, 3), through the specialized and the
     generic code (which must agree exactly); returns (front, back or None) as float64 numpy."""
     lighting = astype(Lighting(tuple(lights), {"m": mat},
-                               LightModel.make(global_ambient, local_viewer, two_side)), dtype)
+                               LightModel.make(ambient=global_ambient, local_viewer=local_viewer,
+                                               two_side=two_side)), dtype)
     v = len(P)  # padded to 8 vertices: eager JAX compiles its operations once per shape
     P = np.concatenate([P, np.repeat(np.asarray(P)[-1:], 8 - v, 0)])
     N = np.concatenate([N, np.repeat(np.asarray(N)[-1:], 8 - v, 0)])
@@ -199,5 +200,50 @@ def test_cutoff_90_exponent_0_against_mesa(gl):
         spot = Light.make(0, position=(0, 0, 1, 1), spot_direction=sd, spot_cutoff=90.0,
                           spot_exponent=0.0, frame="world")
         scene = Scene(32, 32, Lighting((spot,), {"m": Material.make()},
-                                       LightModel.make(BLACK)), quad, (View(cam),))
+                                       LightModel.make(ambient=BLACK)), quad, (View(cam),))
         agreement(scene, gl(scene)).assert_ok(f"spot direction {sd}")
+
+
+def test_normalize_of_tiny_vectors_under_jit_is_unit():
+    """Regression (the stress test's float32 case: a vertex 1.7e-7 from the eye with an
+    eye-frame light straight ahead of it, so VP + VE is 3.5e-8 long): XLA's vectorized
+    1/sqrt went wrong for such tiny lengths (2.1 times too long, n·h = 2.1, (n·h)^128 = inf,
+    inf·0 = NaN). Normalized in a batch under jit, float32 and float64, every length."""
+    from model.lighting import normalize
+
+    lengths = np.array([3.5457134e-08, 1e-12, 1e-19, 1e-30, 1e-37, 0.0, 1.0, 1e20])
+    v = np.stack([lengths, 0.3 * lengths, 0 * lengths], axis=1)
+    for dtype in (F32, F64):
+        u, n = jax.jit(normalize)(jnp.asarray(np.repeat(v, 4, axis=0), dtype))
+        u, n = np.asarray(u, np.float64), np.asarray(n, np.float64)[:, 0]
+        live = np.repeat(lengths, 4) > float(jnp.finfo(dtype).tiny)  # the largest component
+        np.testing.assert_allclose(np.linalg.norm(u[live], axis=1), 1.0, rtol=1e-6)
+        np.testing.assert_allclose(n[live], np.repeat(np.hypot(lengths, 0.3 * lengths), 4)[live],
+                                   rtol=1e-6)
+        assert np.all(u[~live] == 0) and np.all(np.isfinite(u))
+
+
+def test_vertex_at_the_eye_with_an_eye_frame_spot_ahead_is_finite():
+    """Regression of tests/test_stress.py::test_vertex_colors_and_every_gradient_finite's
+    float32 failure: three black lights with attenuation (0, 0, 0) (the model's attenuation
+    floor makes their factor 1e15), a material of shininess 128, a local viewer, two-sided; the
+    vertex 1.7e-7 from the eye, facing the eye-frame spot straight ahead at (8.98, 0, 0)."""
+    black = dict(ambient=BLACK, diffuse=BLACK, specular=BLACK, constant_attenuation=0.0,
+                 linear_attenuation=0.0, quadratic_attenuation=0.0, spot_direction=(1, 0, 0))
+    lights = (Light.make(0, position=(1, 0, 0, 0), frame="eye", spot_cutoff=0.0, **black),
+              Light.make(1, position=(8.9768715, 0, 0, 1), frame="world", spot_cutoff=0.0,
+                         **black),
+              Light.make(2, position=(8.9768715, 0, 0, 1), frame="eye", spot_cutoff=0.0,
+                         **black))
+    m = Material.make(ambient=BLACK, diffuse=BLACK, specular=BLACK, emission=BLACK,
+                      shininess=128.0)
+    lighting = Lighting(lights, {"m": m}, LightModel.make(local_viewer=True, two_side=True))
+    P = np.tile([1.66005378e-07, 0.0, 0.0], (16, 1))
+    N = np.tile([8.97687149, 0.0, 0.0], (16, 1))
+    key = generic_key(lighting)
+    for dtype in (F32, F64):
+        shade = jax.jit(lambda l, p, n: shade_vertices(key, l, p, n, jnp.zeros(16, jnp.int32),
+                                                       np.eye(4), ("m",)))
+        front, back = shade(astype(lighting, dtype), jnp.asarray(P, dtype), jnp.asarray(N, dtype))
+        assert np.all(np.isfinite(np.asarray(front))) and np.all(np.isfinite(np.asarray(back)))
+        np.testing.assert_array_equal(np.asarray(front), 0.0)

@@ -11,9 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from calib.export import ExportError, build_table, c_name, c_names, dumps, export, load_table
-from calib.io import OutputError
-from calib.presets import FIELDS, TableError, materials_from_table
+from calib.tables import TableError, build_table, dumps, export, load_table, materials_from_table
+from calib.tables.cheader import c_name, c_names
+from calib.tables.export import ExportError
+from calib.tables.io import OutputError
+from model.fields import FIELDS
 from model import load_scene, render, to_uint8
 
 C_DIR = Path(__file__).with_name("c")
@@ -434,12 +436,12 @@ def test_read_only_folder_is_a_clear_error(tmp_path, monkeypatch):
     ro.mkdir()
     ro.chmod(0o555)
     if hasattr(os, "geteuid") and os.geteuid() == 0:   # root writes anyway: refuse as for a user
-        import calib.io
+        import calib.tables.io
 
         def refuse(*args, **kwargs):
             raise PermissionError(13, "Permission denied")
 
-        monkeypatch.setattr(calib.io.tempfile, "mkstemp", refuse)
+        monkeypatch.setattr(calib.tables.io.tempfile, "mkstemp", refuse)
     try:
         with pytest.raises(OutputError, match=r"ro/t\.csv: cannot write here \(Permission denied"):
             export(scene_path, "csv", ro / "t.csv")

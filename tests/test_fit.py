@@ -1,7 +1,6 @@
 """Fitting against targets drawn by real OpenGL (8-bit, as a user saves them), from OpenGL's
 default materials: recovery, gauges, uncertainty, and bad input."""
 
-import dataclasses
 import json
 import subprocess
 import sys
@@ -12,62 +11,25 @@ import numpy as np
 import pytest
 import tomli_w
 
-from calib.diagnose import diagnose
-from calib.fit import FitError, FitWarning, setup, solve
-from calib.init import initial_values
-from calib.params import ParamError, Params, make_state
-from model import Material, loads_scene, render
-from model.state import Lighting
+from calib import DEFAULT_FREE, FitError, FitWarning, ParamError, Params, diagnose, fit
+from calib import make_state, setup, solve
+from examples.scenes import M5, at_defaults, doc
+from model import loads_scene, render
 
 ROOT = Path(__file__).resolve().parents[1]
-ALL = ["materials.*.ambient", "materials.*.diffuse", "materials.*.specular", "materials.*.shininess"]
-M5 = ("masonry", "concrete", "aluminum", "wood", "steel")
-FRAME = {
-    "viewport": {"width": 640, "height": 480},
-    "camera": {"projection": "perspective", "fovy": 30.0, "near": 1.0, "far": 9999999.0,
-               "eye": [20.0, 14.0, 26.0], "center": [0.0, 3.0, 0.0], "up": [0, 1, 0]},
-    "light_model": {"preset": "thesis"}, "rig": {"preset": "thesis", "view_scale": 2.5},
-    "materials": {m: {"preset": m} for m in M5},
-    "objects": [{"mesh": "frame"}]}
-SPOT = {
-    "viewport": {"width": 160, "height": 120},
-    "camera": {"fovy": 40.0, "near": 1.0, "far": 50.0, "eye": [2.5, 1.8, 4.0],
-               "center": [0, 0, 0]},
-    "light_model": {"ambient": [0.1, 0.1, 0.1, 1], "local_viewer": True},
-    "materials": {
-        "warm": {"ambient": [0.25, 0.15, 0.1, 1], "diffuse": [0.7, 0.45, 0.3, 1],
-                 "specular": [0.5, 0.5, 0.4, 1], "shininess": 24.0},
-        "cool": {"ambient": [0.1, 0.15, 0.25, 1], "diffuse": [0.25, 0.45, 0.75, 1],
-                 "specular": [0.3, 0.3, 0.3, 1], "shininess": 8.0}},
-    "lights": [
-        {"position": [0.0, 3.0, 2.0, 1.0], "frame": "world", "spot_direction": [0, -1.5, -1],
-         "spot_cutoff": 35.0, "spot_exponent": 6.0, "diffuse": [1, 0.9, 0.8, 1],
-         "specular": [1, 1, 1, 1], "linear_attenuation": 0.1, "quadratic_attenuation": 0.05},
-        {"position": [-2, 1, 2, 1], "frame": "world", "constant_attenuation": 0.5,
-         "linear_attenuation": 0.2, "diffuse": [0.5, 0.5, 0.6, 1], "specular": [0.6, 0.6, 0.6, 1]}],
-    "objects": [{"mesh": "sphere", "material": "warm",
-                 "params": {"radius": 1.0, "segments": 48, "rings": 24}},
-                {"mesh": "sphere", "material": "cool",
-                 "params": {"radius": 0.7, "segments": 40, "rings": 20},
-                 "translate": [1.5, -0.3, 0.5]}]}
-
-
-def defaults(scene, fields=("ambient", "diffuse", "specular", "emission", "shininess")):
-    """The scene with the materials' `fields` at OpenGL's defaults: where a fit starts."""
-    gl = Material.make()
-    mats = {k: dataclasses.replace(m, **{f: getattr(gl, f) for f in fields})
-            for k, m in scene.lighting.materials.items()}
-    return dataclasses.replace(scene, lighting=Lighting(scene.lighting.lights, mats,
-                                                        scene.lighting.light_model))
+ALL = list(DEFAULT_FREE)
+FRAME = doc("frame")
+SPOT = doc("spot")
 
 
 def fit_from_defaults(doc, gl, free=ALL, tie=(), tmp=Path(".")):
+    """(solution, diagnosis, true values) of calib.fit from OpenGL's default materials to
+    Mesa's render of `doc` (the outlier refit off: these targets have none to leave out)."""
     truth = loads_scene(tomli_w.dumps(doc), tmp)
     target = gl(truth) / 255.0
-    problem = setup(defaults(truth), free, tie, targets=[target])
-    result = solve(problem, start=initial_values(problem))
-    true = Params(make_state(truth), problem.params.groups).start_values()
-    return result, diagnose(result), true
+    result = fit(at_defaults(truth), free, tie, targets=[target], outliers=False)
+    true = Params(make_state(truth), result.problem.params.groups).start_values()
+    return result.solution, result.diagnosis, true
 
 
 def highlight_visible(doc, material, tmp=Path(".")) -> bool:
@@ -80,18 +42,25 @@ def highlight_visible(doc, material, tmp=Path(".")) -> bool:
 
 
 def check_recovery(result, diag, true, visible):
-    """Every identifiable color within 0.01; every shininess with a visible highlight within 5%."""
+    """Every value is recovered or named as not identified: a color within 0.01 of the truth,
+    or identified with the truth inside its 95% interval, no wider than 0.1; a shininess with
+    a visible highlight within 5%. The shininess of a material whose highlight no pixel shows
+    must be reported as not identified, and its specular color must be right (a specular of 0
+    shows as no highlight) or reported as not identified."""
     assert result.status == "successful"
-    for label, v, t, se in zip(diag.labels, result.values, true, diag.stderr):
+    for label, v, t, ok, lo, hi in zip(diag.labels, result.values, true, diag.identified,
+                                       diag.ci_low, diag.ci_high):
         material = label.split(".")[1]
-        if label.endswith("shininess"):
-            if visible[material]:
-                assert abs(v - t) <= 0.05 * t, f"{label}: {v:.3f} vs {t:.3f}"
+        if label.endswith("shininess") and not visible[material]:
+            # no visible highlight: the images cannot fix it, and the diagnosis must say so
+            assert not ok, f"{label}: {v:.4f} reported as identified; no highlight is visible"
         elif ".specular" in label and not visible[material]:
-            # no visible highlight: the color is not identifiable from these images
-            continue
+            assert abs(v - t) <= 0.01 or not ok, f"{label}: {v:.4f} vs {t:.4f}, identified"
+        elif label.endswith("shininess"):
+            assert abs(v - t) <= 0.05 * t, f"{label}: {v:.3f} vs {t:.3f}"
         else:
-            assert abs(v - t) <= 0.01 or 1.96 * se > 0.01, f"{label}: {v:.4f} vs {t:.4f} (se {se:.4f})"
+            covered = ok and lo <= t <= hi and hi - lo <= 0.1
+            assert abs(v - t) <= 0.01 or covered, f"{label}: {v:.4f} vs {t:.4f} [{lo}, {hi}]"
 
 
 def test_recovers_thesis_materials_on_the_frame(gl, tmp_path):
@@ -119,10 +88,9 @@ def test_light_colors_free_the_gauge_is_reported(gl, tmp_path):
     diffuse colors start from OpenGL's defaults, the rest is known."""
     truth = loads_scene(tomli_w.dumps(SPOT), tmp_path)
     target = gl(truth) / 255.0
-    problem = setup(defaults(truth, ["diffuse"]), ["materials.*.diffuse", "lights[*].diffuse"],
-                    targets=[target])
-    result = solve(problem)
-    diag = diagnose(result)
+    fitted = fit(at_defaults(truth, ["diffuse"]), ["materials.*.diffuse", "lights[*].diffuse"],
+                 targets=[target], start=False, outliers=False)
+    result, diag = fitted.solution, fitted.diagnosis
     assert result.status == "successful"
     combos = [[name for name, _ in c["combination"]] for c in diag.unidentified]
     assert combos, "no unidentifiable combination reported"
@@ -149,14 +117,14 @@ def test_noise_intervals_cover_the_truth(tmp_path):
     truth = loads_scene(tomli_w.dumps(doc), tmp_path)
     clean = render(truth, dtype=np.float64)
     free = ["materials.*.ambient", "materials.*.diffuse"]
-    problem = setup(defaults(truth, ["ambient", "diffuse"]), free, targets=[clean])
+    problem = setup(at_defaults(truth, ["ambient", "diffuse"]), free, targets=[clean])
     true = Params(make_state(truth), problem.params.groups).start_values()
     rng = np.random.default_rng(7)
     hits = []
     for _ in range(50):
         p = problem.with_targets([clean + rng.normal(0, 0.02, clean.shape)])
         r = solve(p)
-        d = diagnose(r, images=False)
+        d = diagnose(r)
         assert r.status == "successful"
         hits.append(np.abs(r.values - true) <= 1.96 * d.stderr)
     hits = np.array(hits)
@@ -169,7 +137,7 @@ def test_reduced_and_full_residual_give_the_same_fit(gl, tmp_path):
     target = gl(truth) / 255.0
     out = []
     for reduce in (True, False):
-        p = setup(defaults(truth), ["materials.*.diffuse", "materials.*.ambient"],
+        p = setup(at_defaults(truth), ["materials.*.diffuse", "materials.*.ambient"],
                   targets=[target], reduce=reduce)
         out.append(solve(p, rtol=1e-10, atol=1e-12, max_steps=100).values)
     np.testing.assert_allclose(out[0], out[1], atol=1e-6)

@@ -61,3 +61,25 @@ def test_the_main_job_reports_and_renders(example_fit):
     np.testing.assert_allclose(rep["parameters"]["materials.masonry.diffuse"]["value"],
                                [0.614, 0.4284, 0.38144], atol=0.01)
     assert abs(rep["parameters"]["materials.masonry.shininess"]["value"][0] - 10.0) < 0.5
+
+
+def test_the_main_job_reports_no_confident_interval_for_what_no_pixel_shows(example_fit):
+    """Aluminum's highlight (shininess 128 on flat panels) falls between the vertices: no pixel
+    shows it, so its shininess and specular color are reported as not identified, with no
+    interval, instead of a confident value far from the thesis' (0.7, 128); concrete has no
+    highlight at all (specular 0), so its shininess cannot be told either."""
+    _, rep, stdout = example_fit
+    params = rep["parameters"]
+    for label in ("materials.aluminum.shininess", "materials.aluminum.specular",
+                  "materials.concrete.shininess"):
+        assert not any(params[label]["identified"]), label
+        assert all(x is None for x in params[label]["ci_low"] + params[label]["stderr"]), label
+    assert {"materials.aluminum.shininess", "materials.concrete.shininess"} <= set(rep["flat_profile"])
+    assert "not identified: materials.aluminum.shininess" in stdout
+    # the masonry highlight is seen: identified, its interval inside the bounds and around 10
+    masonry = params["materials.masonry.shininess"]
+    assert masonry["identified"] == [True] and 9.5 < masonry["ci_low"][0] < 10 < masonry["ci_high"][0] < 10.5
+    for label, e in params.items():  # every interval respects its value's bounds
+        top = 128.0 if label.endswith("shininess") else 1.0
+        for lo, hi in zip(e["ci_low"], e["ci_high"]):
+            assert lo is None or 0.0 <= lo <= hi <= top, (label, lo, hi)

@@ -33,7 +33,7 @@ SCENE = {
          "linear_attenuation": 0.1, "quadratic_attenuation": 0.02,
          "ambient": [0.1, 0.1, 0.1, 1], "diffuse": [0.6, 0.55, 0.5, 1],
          "specular": [0.5, 0.5, 0.5, 1]},
-        {"position": [-1.0, 0.5, 1.0, 0.0], "diffuse": [0.3, 0.35, 0.4, 1],
+        {"position": [-1.0, 0.5, 1.0, 0.0], "frame": "eye", "diffuse": [0.3, 0.35, 0.4, 1],
          "specular": [0.3, 0.3, 0.3, 1], "ambient": [0.05, 0.05, 0.05, 1]},
         {"position": [0.0, -2.0, 3.0, 1.0], "frame": "eye", "diffuse": [0.2, 0.2, 0.25, 1],
          "specular": [0.2, 0.25, 0.2, 1], "linear_attenuation": 0.2},

@@ -8,12 +8,11 @@ import imageio.v3 as iio
 import numpy as np
 import tomli_w
 
-from calib.diagnose import diagnose
-from calib.fit import setup, solve
-from calib.presets import thesis_prior
-from calib.params import Params, make_state
+from calib import Params, diagnose, make_state, setup, solve, thesis_prior
+from examples.scenes import at_defaults, doc
 from model import loads_scene, render, to_uint8
-from test_fit import SPOT, defaults
+
+SPOT = doc("spot")
 
 SMALL = {**SPOT, "viewport": {"width": 80, "height": 60}}
 FREE = ["materials.*.ambient", "materials.*.diffuse"]
@@ -27,7 +26,7 @@ def _truth(tmp_path):
 def test_lab_and_robust_losses_recover_the_colors(tmp_path):
     truth, target = _truth(tmp_path)
     for loss in ("lab", "robust"):
-        problem = setup(defaults(truth, ["ambient", "diffuse"]), FREE, targets=[target], loss=loss)
+        problem = setup(at_defaults(truth, ["ambient", "diffuse"]), FREE, targets=[target], loss=loss)
         assert not problem.reduce  # non-quadratic losses keep the full residual
         result = solve(problem)
         true = Params(make_state(truth), problem.params.groups).start_values()
@@ -44,7 +43,7 @@ def test_robust_loss_shrugs_off_outliers(tmp_path):
     bad.reshape(-1, 3)[idx] = 1.0
     err = {}
     for loss in ("rgb", "robust"):
-        problem = setup(defaults(truth, ["ambient", "diffuse"]), FREE, targets=[bad], loss=loss)
+        problem = setup(at_defaults(truth, ["ambient", "diffuse"]), FREE, targets=[bad], loss=loss)
         true = Params(make_state(truth), problem.params.groups).start_values()
         err[loss] = np.abs(solve(problem).values - true).max()
     assert err["robust"] < 0.5 * err["rgb"], err
@@ -61,10 +60,9 @@ def test_thesis_prior_fixes_the_rig_gauge(tmp_path):
     truth = loads_scene(tomli_w.dumps(doc), tmp_path)
     target = to_uint8(render(truth)) / 255.0
     free = ["materials.*.diffuse", "rig.diffuse"]
-    plain = diagnose(solve(setup(truth, free, targets=[target])), images=False)
+    plain = diagnose(solve(setup(truth, free, targets=[target])))
     assert plain.unidentified
-    held = diagnose(solve(setup(truth, free, targets=[target], prior=thesis_prior(truth))),
-                    images=False)
+    held = diagnose(solve(setup(truth, free, targets=[target], prior=thesis_prior(truth))))
     assert not held.unidentified and held.identified.all()
 
 

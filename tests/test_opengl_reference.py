@@ -41,8 +41,8 @@ def _to8(c):
 
 def _opengl():
     try:
-        from model.opengl import GLRenderer, _gl, render_gl
-        _gl()
+        from model.opengl import GLRenderer, available, render_gl
+        available()
         return GLRenderer, render_gl
     except RuntimeError as exc:  # pragma: no cover - only without libosmesa6
         pytest.skip(str(exc))

@@ -1,5 +1,5 @@
-"""Pixels no lighting explains (calib.outliers): found, left out, and the fit as if they were
-never there."""
+"""Pixels no lighting explains (calib.results.outliers): found, left out, and the fit as if
+they were never there."""
 
 import json
 import subprocess
@@ -11,13 +11,15 @@ import numpy as np
 import pytest
 import tomli_w
 
-from calib import aot, fit, outliers
-from calib.fit import setup, solve
-from calib.init import initial_values
-from calib.io import write_png
-from calib.params import Params, make_state
+from calib import DEFAULT_FREE, Params, initial_values, make_state, setup, solve
+from calib.results import fitted_images, outliers
+from calib.solve import programs
+from calib.solve import least_squares as solve_module
+from calib.tables.io import write_png
+from examples.scenes import at_defaults, doc
 from model import loads_scene, render, to_uint8
-from tests.test_fit import ALL, SPOT, defaults
+
+ALL, SPOT = list(DEFAULT_FREE), doc("spot")
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -38,8 +40,12 @@ def spot(tmp_path_factory):
     return truth, clean, painted, bad, tmp
 
 
+def find(solution):
+    return outliers.find(solution, fitted_images(solution.problem, solution.state))
+
+
 def _fit(truth, target):
-    problem = setup(defaults(truth), ALL, targets=[target])
+    problem = setup(at_defaults(truth), ALL, targets=[target])
     start = initial_values(problem)
     return solve(problem, start=start), start
 
@@ -49,17 +55,17 @@ def test_painted_pixels_are_found_and_the_refit_is_the_clean_fit(spot):
     true = Params(make_state(truth), setup(truth, ALL, targets=[clean]).params.groups).start_values()
     clean_fit, _ = _fit(truth, clean)
     dirty_fit, start = _fit(truth, painted)
-    found = outliers.find(dirty_fit)
+    found = find(dirty_fit)
     assert found.excluded and found.threshold == pytest.approx(outliers.FLOOR)
     # every painted pixel that differs is found, and few others (where the pulled fit misses)
     assert np.all(found.masks[0][bad])
     assert found.pixels - bad.sum() <= 0.25 * bad.sum()
-    assert outliers.find(clean_fit).pixels == 0
-    programs = aot.count(fit._fit_program)
+    assert find(clean_fit).pixels == 0
+    programs = programs.count(solve_module.fit_program)
     refit = outliers.refit(dirty_fit, found, start)
     assert refit.success
-    assert aot.count(fit._fit_program) == programs      # the reduced residual kept its shape
-    fresh = setup(defaults(truth), ALL, targets=[painted], masks=[~found.masks[0]])
+    assert programs.count(solve_module.fit_program) == programs  # the reduced residual kept its shape
+    fresh = setup(at_defaults(truth), ALL, targets=[painted], masks=[~found.masks[0]])
     np.testing.assert_allclose(refit.values, solve(fresh, start=start).values, atol=1e-6)
     err = lambda r: np.abs(r.values - true).max()
     assert err(dirty_fit) > 3 * err(clean_fit)          # the painted pixels do pull the fit
@@ -70,12 +76,12 @@ def test_painted_pixels_are_found_and_the_refit_is_the_clean_fit(spot):
 def test_a_clean_fit_leaves_nothing_out_and_a_wrong_scene_keeps_its_pixels(spot):
     truth, clean, *_ = spot
     fit, start = _fit(truth, clean)
-    none = outliers.find(fit)
+    none = find(fit)
     assert none.pixels == 0 and not none.excluded and outliers.refit(fit, none, start) is fit
     # a target from another scene: far more than MAX_FRACTION of the pixels miss; keep them all
     wrong = clean[:, ::-1]
-    problem = setup(defaults(truth), ALL, targets=[wrong])
-    mismatch = outliers.find(solve(problem, start=initial_values(problem)))
+    problem = setup(at_defaults(truth), ALL, targets=[wrong])
+    mismatch = find(solve(problem, start=initial_values(problem)))
     assert mismatch.fraction > outliers.MAX_FRACTION and not mismatch.excluded
 
 

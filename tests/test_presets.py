@@ -8,12 +8,16 @@ import tomllib
 import numpy as np
 import pytest
 
-from calib.export import build_table, dumps, export, load_table
-from calib.presets import (FIELDS, PresetError, as_float32, f32_repr, from_values,
+from calib.tables import build_table, dumps, export, load_table
+from calib.tables.numbers import f32_repr
+from calib.tables.presets import (PresetError, as_float32, from_values,
                            light_model_preset, material_preset, materials_from_table,
                            preset_names, rig_preset, values)
 from model import load_scene
-from model.scene import PRESETS_FILE
+from model.fields import FIELDS
+from model.presets import PRESET_FILES
+
+PRESETS_FILE = PRESET_FILES[0]  # the thesis' presets
 
 THESIS = ("masonry", "concrete", "aluminum", "wood", "steel")
 # A few constants as the seed's section 3.3.3 prints them (its C initializers, verbatim).

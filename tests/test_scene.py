@@ -63,9 +63,9 @@ def _bad(text, tmp_path):
 
 @pytest.mark.parametrize("edit, words", [
     (("diffuse = [0.5, 0.5, 0.5, 1]", "difuse = [0.5, 0.5, 0.5, 1]"), ["materials.m.difuse", "unknown key", "diffuse"]),
-    (("diffuse = [0.5, 0.5, 0.5, 1]", "shininess = 129.0"), ["materials.m.shininess", "[0.0, 128.0]"]),
-    (("diffuse = [0.5, 0.5, 0.5, 1]", "shininess = -1.0"), ["materials.m.shininess", "[0.0, 128.0]"]),
-    (("position = [0, 0, 1, 0]", "spot_exponent = 128.5"), ["lights[0].spot_exponent", "[0.0, 128.0]"]),
+    (("diffuse = [0.5, 0.5, 0.5, 1]", "shininess = 129.0"), ["materials.m.shininess", "[0, 128]"]),
+    (("diffuse = [0.5, 0.5, 0.5, 1]", "shininess = -1.0"), ["materials.m.shininess", "[0, 128]"]),
+    (("position = [0, 0, 1, 0]", "spot_exponent = 128.5"), ["lights[0].spot_exponent", "[0, 128]"]),
     (("position = [0, 0, 1, 0]", "spot_cutoff = 95.0"), ["lights[0].spot_cutoff", "[0, 90]", "180"]),
     (("position = [0, 0, 1, 0]", "spot_cutoff = -1.0"), ["lights[0].spot_cutoff", "[0, 90]"]),
     (("position = [0, 0, 1, 0]", "linear_attenuation = -0.1"), ["lights[0].linear_attenuation", "inf"]),
@@ -111,7 +111,7 @@ def test_render_writes_nothing_for_a_bad_scene(tmp_path):
                        capture_output=True, text=True)
     assert p.returncode == 2
     assert "shininess" in p.stderr and "s.toml" in p.stderr
-    assert not out.exists() and not list(tmp_path.glob(".out.png*"))
+    assert not out.exists() and not list(tmp_path.glob(".*"))  # nor a temporary file
 
 
 def test_render_cli_writes_png(tmp_path):

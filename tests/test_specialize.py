@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 import tomli_w
 
-from calib import aot, fit
-from calib.fit import setup, solve
+from calib import setup, solve
+from calib.solve import least_squares as fit
+from calib.solve import programs
 from model import loads_scene, prepare, render, to_uint8
 from model.lighting import LightKey, generic_key, lighting_key
 from model.render import image
@@ -32,9 +33,9 @@ MIXED = {
         "shiny": {"ambient": [0.1, 0.15, 0.25, 1], "diffuse": [0.25, 0.45, 0.75, 1],
                   "specular": [0.6, 0.6, 0.5, 1], "shininess": 20.0}},
     "lights": [
-        {"position": [0.3, 1.0, 1.0, 0.0], "diffuse": [0.6, 0.6, 0.6, 1],
+        {"position": [0.3, 1.0, 1.0, 0.0], "frame": "eye", "diffuse": [0.6, 0.6, 0.6, 1],
          "specular": [0.8, 0.8, 0.8, 1]},
-        {"enabled": False, "position": [0, 2, 2, 1], "diffuse": [1, 0, 0, 1]},
+        {"enabled": False, "position": [0, 2, 2, 1], "frame": "world", "diffuse": [1, 0, 0, 1]},
         {"position": [-2.0, 1.0, 2.0, 1.0], "frame": "world", "diffuse": [0.4, 0.5, 0.6, 1],
          "specular": [0, 0, 0, 1]},
         {"position": [0.0, 3.0, 2.0, 1.0], "frame": "world", "spot_direction": [0, -1.5, -1],
@@ -145,9 +146,9 @@ def test_fits_with_other_targets_or_other_values_outside_the_key_reuse_the_compi
     problem = setup(_scene(MIXED, tmp_path), free, targets=[render(_scene(MIXED, tmp_path),
                                                                     dtype=jnp.float64)])
     solve_(problem)
-    n = aot.count(fit._fit_program)
-    other = problem.with_targets([np.clip(t * 0.9 + 0.02, 0, 1) for t in problem.targets])
-    assert solve_(other).compile_s < 0.05 and aot.count(fit._fit_program) == n
+    n = programs.count(fit.fit_program)
+    other = problem.with_targets([np.clip(t.values * 0.9 + 0.02, 0, 1) for t in problem.targets])
+    assert solve_(other).compile_s < 0.05 and programs.count(fit.fit_program) == n
     moved = copy.deepcopy(MIXED)  # a positional light moved, a fixed material color changed
     moved["lights"][2]["position"] = [-1.0, 2.0, 3.0, 1.0]
     moved["materials"]["shiny"]["ambient"] = [0.3, 0.1, 0.1, 1]
@@ -155,14 +156,14 @@ def test_fits_with_other_targets_or_other_values_outside_the_key_reuse_the_compi
     again = setup(scene, free, targets=[render(scene, dtype=jnp.float64)])
     assert again.views[0].key == problem.views[0].key
     solve_(again)
-    assert aot.count(fit._fit_program) == n
+    assert programs.count(fit.fit_program) == n
     spot = copy.deepcopy(MIXED)  # the 180° spot becomes a real one: the key changes
     spot["lights"][2]["spot_cutoff"] = 30.0
     scene = _scene(spot, tmp_path)
     changed = setup(scene, free, targets=[render(scene, dtype=jnp.float64)])
     assert changed.views[0].key != problem.views[0].key
     solve_(changed)
-    assert aot.count(fit._fit_program) == n + 1
+    assert programs.count(fit.fit_program) == n + 1
 
 
 def test_a_generic_fit_gives_the_specialized_fit(tmp_path):

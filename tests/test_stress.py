@@ -70,7 +70,8 @@ SPOT_DIRECTION = st.one_of(DIRECTION, st.just((0.0, 0.0, 0.0)))  # valid GL; the
 
 
 def material(shininess=SHININESS, back: bool = False):
-    inner = st.builds(lambda a, d, s, e, n: Material.make(a, d, s, e, n),
+    inner = st.builds(lambda a, d, s, e, n: Material.make(ambient=a, diffuse=d, specular=s,
+                                                          emission=e, shininess=n),
                       RGBA, RGBA, RGBA, RGBA, shininess)
     if not back:
         return inner
@@ -220,7 +221,7 @@ def vertex_case(draw):
     lights = (draw(light(0, True, "eye", scale)), draw(light(1, False, "world", scale)),
               draw(light(2, False, "eye", scale)))
     mats = {"a": draw(material(back=True)), "b": draw(material())}
-    lighting = Lighting(lights, mats, LightModel.make(draw(RGBA), local_viewer, True))
+    lighting = Lighting(lights, mats, LightModel.make(ambient=draw(RGBA), local_viewer=local_viewer, two_side=True))
 
     P = rng.uniform([-1, -1, -3], [1, 1, -0.5], (V, 3)) * scale
     N = rng.normal(size=(V, 3)) * rng.uniform(0.1, 10.0, (V, 1))  # GL_NORMALIZE: any length
@@ -390,7 +391,8 @@ def image_case(draw, width=40, height=30, mesa=False):
         shin = st.one_of(st.just(128.0), st.floats(1e-6, 128.0))
     mats = {"a": draw(material(shin, back=True)), "b": draw(material(shin))}
     lighting = Lighting(tuple(lights), mats,
-                        LightModel.make(draw(RGBA), draw(st.booleans()), draw(st.booleans())))
+                        LightModel.make(ambient=draw(RGBA), local_viewer=draw(st.booleans()),
+                                        two_side=draw(st.booleans())))
     shade_model = draw(st.sampled_from(["smooth", "flat"]))
     return Drawn(Scene(width, height, lighting, mesh, (View(cam),), shade_model, (0.1, 0.2, 0.3)),
                  scale=scale, azimuth=azimuth, elevation=elevation, shade_model=shade_model)

@@ -83,7 +83,8 @@ def load_target(scene, i: int, given=None, mask=None) -> Target:
         if opaque is not None and not opaque.any():
             raise FitError(f"{source}: every pixel of the RGBA target is transparent "
                               "(alpha < 1): nothing to fit")
-    if view.encoding == "display" and (values.min() < 0 or values.max() > 1):
+    slack = 1e-6  # a float image in [0, 1] that went through float32
+    if view.encoding == "display" and (values.min() < -slack or values.max() > 1 + slack):
         raise FitError(f"{source or where}: values in [{values.min():.4g}, "
                           f"{values.max():.4g}], outside the display range [0, 1]; a "
                           "scene-referred (linear) image needs encoding = \"linear\" in its "

@@ -17,10 +17,11 @@ At the fitted values v̂ the residual's Jacobian J (rows × n, in physical units
   highlight that no vertex sees leaves the cost flat in the shininess far from the fit (a
   narrow highlight between vertices looks like none at all). The profile of the cost along
   the shininess, its face's colors re-fitted at each value (calib.solve.start), shows it: the
-  values whose images are within the noise of the best form the profile interval: those that
-  change no pixel by more than the noise σ (or half an 8-bit step), and those that a
-  likelihood-ratio test at 95% keeps (Δcost ≤ 3.84 σ² · deff on all the face's pixels, deff
-  the design effect of the robust variance over the plain one). Where it spans
+  values that a likelihood-ratio test keeps form the profile interval: Δcost ≤ χ²(0.95, p) σ²
+  deff on all the face's pixels, with p the number of free values (the simultaneous
+  threshold of Raue et al. 2009, Bioinformatics 25:1923: conservative, as it must be where
+  an 8-bit target rounds neighboring pixels alike and pixel errors are not independent) and
+  deff the design effect of the robust variance over the plain one. Where it spans
   the whole grid (1 to 128) the shininess is not identified, nor is its face's specular color
   (its size trades with a highlight's width no pixel shows); elsewhere the interval grows to
   the profile's, and the face's colors to the range of their re-fitted values in it.
@@ -33,13 +34,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.stats import chi2
 
 from ..solve import jacobian, profiles
 from .errors import image_errors
 
 Z95 = 1.959963984540054
-CHI2_95 = Z95 ** 2  # one degree of freedom
-HALF_STEP = 0.5 / 255  # a change an 8-bit target cannot show
 
 
 @dataclass
@@ -132,27 +132,26 @@ def _local_stderr(problem, J, values, identified, sigma2, n_obs, dof):
 
 def _profile_check(problem, values, sigma2, deff, identified, lo, hi, labels):
     """Apply the shininess profiles: widen intervals (lo, hi) to the profile's, and return
-    (flat labels, {label: profile}); `identified` is updated in place. The likelihood ratio
-    Δcost/σ² is divided by the shininess' design effect `deff` (Rao–Scott: correlated pixels
-    make it larger than a χ²₁ of independent ones)."""
+    (flat labels, {label: profile}); `identified` is updated in place."""
     flat, out = [], {}
-    sampled = sum(min(len(v.sel), 6000) for v in problem.views)
-    scale = sum(len(v.sel) for v in problem.views) / max(sampled, 1)  # sample -> all pixels
     comp = np.concatenate([[i] * g.size for i, g in enumerate(problem.params.groups)])
+    threshold = float(chi2.ppf(0.95, len(values)))  # simultaneous: every free value at once
     for prof in profiles(problem, values):
         j = np.flatnonzero(comp == prof.group)
-        delta = (prof.cost - prof.cost.min()) * scale / max(sigma2, 1e-300) / deff[j[0]]
-        ok = (delta <= CHI2_95) | (prof.change <= max(np.sqrt(sigma2), HALF_STEP))
+        # the subsample's Δcost scaled to all the face's pixels, over σ² and the design effect
+        delta = ((prof.cost - prof.cost.min()) * prof.pixels / max(prof.sampled, 1)
+                 / max(sigma2, 1e-300) / deff[j[0]])
+        ok = delta <= threshold
         label = labels[j[0]]
         out[label] = {"shininess": prof.grid.tolist(), "delta": delta.tolist(),
                       "change_255": (255 * prof.change).tolist()}
-        inside = prof.grid[ok]
         if ok[0] and ok[-1]:  # the lowest and the highest shininess explain the images alike
             flat.append(label)
             identified[j] = False
             speculars = [c for c in prof.columns if ".specular" in labels[c]]
             identified[speculars] = False
             continue
+        inside = prof.grid[ok]
         low = 0.0 if ok[0] else inside.min()
         high = 128.0 if ok[-1] else inside.max()
         lo[j], hi[j] = np.minimum(lo[j], low), np.maximum(hi[j], high)

@@ -59,7 +59,7 @@ def refit(result, outliers: Outliers, start=None, **solve_args):
     weakly determined fit can creep along the valley for hundreds of steps; from the same start
     it reuses the compiled solve and takes about as many steps as the first fit. The result
     counts both solves: their steps, seconds and cost histories. solve_args: as for
-    `calib.solve.solve`."""
+    `calib.solve.least_squares`."""
     if not outliers.excluded:
         return result
     problem = result.problem

@@ -6,10 +6,10 @@
 - `programs`: compiled programs, kept within a process and across processes;
 - `start`: the starting point (a shininess scan with the colors projected out) and the cost's
   profile along each shininess;
-- `solve`: `solve(problem) -> Solution`, the whole solve as one compiled program.
+- `least_squares`: `solve(problem) -> Solution`, the whole solve as one compiled program.
 """
 
-from .solve import RESULT_NAMES, Solution, SolveError, config, jacobian, solve, state_of
+from .least_squares import RESULT_NAMES, Solution, SolveError, config, jacobian, solve, state_of
 from .solvers import SOLVERS
 from .start import Profile, initial_values, profiles
 

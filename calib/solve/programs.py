@@ -46,7 +46,8 @@ def _fingerprint() -> str:
     return h.hexdigest()
 
 
-def _folder() -> Path | None:
+def folder() -> Path | None:
+    """Where programs are kept across processes: `<jax cache>/calib-export`, or None."""
     cache_dir = jax.config.jax_compilation_cache_dir
     return Path(cache_dir) / "calib-export" if cache_dir else None
 
@@ -68,11 +69,11 @@ def compiled(fn, static, *args, persist: bool = True):
     key = (fn.__module__, fn.__qualname__, static, tree, _signature(leaves))
     if key not in _MEMORY:
         flat = lambda *xs: fn(static, *jax.tree_util.tree_unflatten(tree, xs))
-        folder = _folder() if persist else None
-        if folder is None:
+        kept = folder() if persist else None
+        if kept is None:
             program = jax.jit(flat)
         else:
-            program = jax.jit(_exported(flat, folder, key, leaves).call)
+            program = jax.jit(_exported(flat, kept, key, leaves).call)
         _MEMORY[key] = program.lower(*leaves).compile()
     exe = _MEMORY[key]
 
@@ -129,6 +130,11 @@ def _exported(flat, folder: Path, key: tuple, leaves):
         if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
     return exported
+
+
+def forget() -> None:
+    """Drop the programs this process holds (a later call loads or compiles them again)."""
+    _MEMORY.clear()
 
 
 def count(fn) -> int:

@@ -1,4 +1,4 @@
-"""The optimistix solvers a fit can run, as calib.solve.solve configures them.
+"""The optimistix solvers a fit can run, as calib.solve.least_squares configures them.
 
 LM's damped system JᵀJ + λI is positive definite: the normal equations by Cholesky are ~15x
 faster per step than optimistix's default QR of [J; √λ I] (docs/benchmarks.md), and with

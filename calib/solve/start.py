@@ -9,14 +9,15 @@ every lit vertex and the solver spends the specular color on flat fill-in, a loc
 Scanning a grid of shininess values with the colors projected out finds the basin of the
 highlight first; the solver then refines everything from there.
 
-The same scan at the fitted values is the profile of the cost along each shininess (the
-colors of its face re-fitted at every grid value): where it is flat within the noise, the
-images do not fix the shininess, whatever the local curvature says (calib.results.diagnosis).
+The same scan at the fitted values, the colors re-fitted from the fit's (a triangle whose
+corners clamp is not affine in its colors), is the profile of the cost along each shininess:
+where it is flat within the noise, the images do not fix the shininess, whatever the local
+curvature says (calib.results.diagnosis).
 
 The scan uses per-pixel rows of a subsample of the counted pixels and leaves out target
-channels that are saturated (0 or 255): there the model clamps and is not affine. Each
-triangle has one material, so each material's rows are its own: the shininess of every
-material (or tie group) is chosen independently from one scan.
+channels that are saturated (0 or 255): there the model clamps. Each triangle has one
+material, so each material's rows are its own: the shininess of every material (or tie
+group) is scanned independently in one pass.
 """
 
 from __future__ import annotations
@@ -25,10 +26,15 @@ from dataclasses import dataclass, replace
 
 import equinox as eqx
 import jax
+import jax.numpy as jnp
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from .solve import jacobian
+from model.render import vertex_colors
+
+from ..problem.residual import view_lighting
+from .programs import compiled
+from .least_squares import jacobian
 
 GRID = np.geomspace(1.0, 128.0, 22)
 SAMPLE = 6000  # counted pixels per view used by the scan
@@ -36,11 +42,13 @@ SAMPLE = 6000  # counted pixels per view used by the scan
 
 @dataclass
 class Profile:
-    """The cost along one free shininess group: `grid` (G,) shininess values, `cost` (G,)
-    the subsample's Σ r² over its face's pixels with its colors re-fitted, `colors` (G, k)
-    those colors (the value-vector components `columns`), `change` (G,) the largest change
-    of a pixel's predicted value (display units) from the image at the lowest cost, `rows`
-    the pixel channels it sums."""
+    """The cost along one free shininess group (index `group` of the free groups): `grid` (G,)
+    shininess values; `cost` (G,) the subsample's Σ r² over its faces' pixels, their colors
+    re-fitted; `colors` (G, k) those colors (value-vector components `columns`); `change` (G,)
+    the largest change of a color its faces show (display units) from the lowest cost's, of a
+    lit vertex (Gouraud and flat shading: every pixel mixes its triangle's vertex colors) or
+    of a sampled pixel (per-fragment lighting); `sampled`, `pixels`, `vertices`: its faces'
+    pixels in the subsample, counted pixels in all, and lit vertices in the fitted views."""
 
     group: int
     grid: np.ndarray
@@ -48,31 +56,41 @@ class Profile:
     columns: np.ndarray
     colors: np.ndarray
     change: np.ndarray
-    rows: int
+    sampled: int
+    pixels: int
+    vertices: int
+
+
+def _codes(view, sel) -> np.ndarray:
+    """(Q,) the face of each counted fragment `sel`: 2·material + 1 for a back face lit with
+    the back side (two-sided lighting), else 2·material."""
+    frags = view.geometry.frags
+    mat = np.asarray(view.geometry.material)[np.asarray(frags.vertex)[sel, 0]]
+    back = ~np.asarray(frags.front)[np.asarray(frags.tri)[sel]] & view.key.two_side
+    return 2 * mat + back
+
+
+def _face_codes(names: tuple, faces: set) -> np.ndarray:
+    """The codes of face names ("NAME", "NAME.back") over material `names`."""
+    return np.array([2 * k + b for k, n in enumerate(names) for b, f in ((0, n), (1, n + ".back"))
+                     if f in faces], int)
 
 
 def _sample_views(problem, rng):
-    """Views cut to a pixel subsample, and per row (pixel channel): its face and whether the
-    target channel is unsaturated."""
-    views, faces, usable = [], [], []
+    """Views cut to a pixel subsample, and per row (pixel channel) its face code and whether
+    the target channel is unsaturated."""
+    views, codes, usable = [], [], []
     for view in problem.views:
         q = len(view.sel)
         keep = np.sort(rng.choice(q, SAMPLE, replace=False)) if q > SAMPLE else np.arange(q)
         cut = lambda a: None if a is None else np.asarray(a)[keep]
-        sub = eqx.tree_at(lambda v: (v.sel, v.target, v.sqrt_w, v.linear), view,
-                          (cut(view.sel), cut(view.target), cut(view.sqrt_w), cut(view.linear)),
-                          is_leaf=lambda x: x is None)
-        frags = view.geometry.frags
-        sel = np.asarray(view.sel)[keep]
-        mat = np.asarray(view.geometry.material)[np.asarray(frags.vertex)[sel, 0]]
-        back = ~np.asarray(frags.front)[np.asarray(frags.tri)[sel]] & view.key.two_side
-        names = view.geometry.material_names
-        face = np.array([names[m] + (".back" if b else "") for m, b in zip(mat, back)], object)
+        views.append(eqx.tree_at(lambda v: (v.sel, v.target, v.sqrt_w, v.linear), view,
+                                 (cut(view.sel), cut(view.target), cut(view.sqrt_w),
+                                  cut(view.linear)), is_leaf=lambda x: x is None))
+        codes.append(np.repeat(_codes(view, np.asarray(view.sel)[keep]), 3))
         y = np.asarray(view.target)[keep]
-        views.append(sub)
-        faces.append(np.repeat(face, 3))
         usable.append(((y > 0.5 / 255) & (y < 254.5 / 255)).reshape(-1))
-    return tuple(views), np.concatenate(faces), np.concatenate(usable)
+    return tuple(views), np.concatenate(codes), np.concatenate(usable)
 
 
 def _bounded_lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -83,8 +101,10 @@ def _bounded_lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _plan(params):
-    """Per free material shininess group: (group, faces it moves, its face's color groups)."""
+    """Per free material shininess group: (group, faces it moves, its own components, its
+    faces' color components); and every free material color's components."""
     comp = np.concatenate([[i] * g.size for i, g in enumerate(params.groups)])
+    comps = lambda i: np.flatnonzero(comp == i)
     is_material = lambda g: all(p.kind == "material" for p in g.paths)
     shin = [i for i, g in enumerate(params.groups) if g.field.name == "shininess" and
             is_material(g)]
@@ -100,61 +120,97 @@ def _plan(params):
                 out.add(f"{p.face}.back")
         return out
 
-    comps = lambda i: np.flatnonzero(comp == i)
-    return [(i, faces(i), comps(i), [comps(c) for c in colors if faces(c) & faces(i)])
-            for i in shin], [comps(c) for c in colors]
+    plan = [(i, faces(i), comps(i), np.concatenate([comps(c) for c in colors
+                                                    if faces(c) & faces(i)] or [[]]).astype(int))
+            for i in shin]
+    return plan, [comps(c) for c in colors]
 
 
-def profiles(problem, values, seed: int = 0, at_values: bool = True) -> list[Profile]:
-    """The cost along every free material shininess at `values` (physical, params order), the
-    colors of its face projected out at each value of GRID (and, with `at_values`, at the
-    shininess values in `values` too)."""
+def profiles(problem, values, seed: int = 0, steps: int = 2) -> list[Profile]:
+    """The cost along every free material shininess at `values` (physical, params order):
+    at each value of GRID and at the shininess values in `values`, the colors of its faces
+    re-fitted by `steps` bounded Gauss–Newton steps from `values`' colors."""
+    return _scan(problem, values, seed, at_values=True, steps=steps, from_small=False)
+
+
+def _scan(problem, values, seed, at_values, steps, from_small) -> list[Profile]:
+    """The scan of `profiles`; from_small: linearize once at colors of 1e-3 (nothing clamps
+    there, the model is affine in the colors), as the start does from OpenGL's defaults."""
     plan, all_colors = _plan(problem.params)
     if not plan:
         return []
-    views, row_face, usable = _sample_views(problem, np.random.default_rng(seed))
+    names = problem.views[0].geometry.material_names
+    views, row_code, usable = _sample_views(problem, np.random.default_rng(seed))
     # the fit's own residual and Jacobian programs, on the per-pixel rows of the sample
     scan = replace(problem, views=jax.device_put(views), loss="rgb", reduce=False, prior=None)
-    rows = {i: (np.isin(row_face, list(fc)), np.concatenate(cs) if cs else np.zeros(0, int))
-            for i, fc, _, cs in plan}
-    shin_comps = {i: c for i, _, c, _ in plan}
-    own = [np.asarray(values)[c] for c in shin_comps.values()] if at_values else []
+    every = np.concatenate([_codes(v, np.asarray(v.sel)) for v in problem.views])
+    codes = {i: _face_codes(names, fc) for i, fc, _, _ in plan}
+    rows = {i: np.isin(row_code, codes[i]) for i in codes}
+    cols = {i: c for i, _, _, c in plan}
+    own = [np.asarray(values)[c] for _, _, c, _ in plan] if at_values else []
     grid = np.unique(np.concatenate([GRID] + own))
     cost = {i: np.full(len(grid), np.inf) for i in rows}
-    found = {i: np.zeros((len(grid), len(cols))) for i, (_, cols) in rows.items()}
+    found = {i: np.zeros((len(grid), len(cols[i]))) for i in rows}
     weights = np.repeat(np.concatenate([np.asarray(v.sqrt_w) for v in views]), 3)
-    preds = []
+    shown = []  # per grid value, per group: the colors its faces show
     for k, s in enumerate(grid):
-        v0 = np.array(values, np.float64)
-        for c in shin_comps.values():
-            v0[c] = s
-        for c in all_colors:
-            v0[c] = 1e-3  # inside (0, 1): nothing clamps, the model is affine
-        r0 = np.asarray(scan.residual(v0))
-        J = jacobian(scan, v0)
-        candidate = v0.copy()
-        for i, (mine, cols) in rows.items():
-            fit_rows = np.flatnonzero(mine & usable)
-            if len(fit_rows) and len(cols):
-                Jr = J[np.ix_(fit_rows, cols)]
-                found[i][k] = _bounded_lstsq(Jr, Jr @ v0[cols] - r0[fit_rows])
-                candidate[cols] = found[i][k]
-            else:
-                candidate[cols] = np.asarray(values)[cols]
-                found[i][k] = candidate[cols]
-        # judge each material's candidate by the real (clamped) cost over all its pixels
-        r = np.asarray(scan.residual(candidate))
-        preds.append(r / np.where(weights > 0, weights, 1.0))  # prediction − target
-        for i, (mine, _) in rows.items():
+        v = np.array(values, np.float64)
+        for _, _, c, _ in plan:
+            v[c] = s
+        if from_small:
+            for c in all_colors:
+                v[c] = 1e-3  # inside (0, 1): nothing clamps, the model is affine
+        for _ in range(steps):
+            r0 = np.asarray(scan.residual(v))
+            J = jacobian(scan, v)
+            for i, mine in rows.items():
+                fit_rows = np.flatnonzero(mine & usable)
+                if len(fit_rows) and len(cols[i]):
+                    Jr = J[np.ix_(fit_rows, cols[i])]
+                    v[cols[i]] = _bounded_lstsq(Jr, Jr @ v[cols[i]] - r0[fit_rows])
+                else:  # nothing to fit the colors to: they keep their values
+                    v[cols[i]] = np.asarray(values)[cols[i]]
+        # judge each material's colors by the real (clamped) cost over all its pixels
+        r = np.asarray(scan.residual(v))
+        pixels = r / np.where(weights > 0, weights, 1.0)  # prediction − target
+        shown.append(_shown(problem, v, codes, {i: pixels[m] for i, m in rows.items()}))
+        for i, mine in rows.items():
             cost[i][k] = float(np.sum(r[mine] ** 2))
+            found[i][k] = v[cols[i]]
     out = []
-    for i, (mine, cols) in rows.items():
+    for i, mine in rows.items():
         if not mine.any():
             continue
-        best = preds[int(np.argmin(cost[i]))][mine]
-        change = np.array([np.abs(p[mine] - best).max() for p in preds])
-        out.append(Profile(i, grid, cost[i], cols, found[i], change, int(mine.sum())))
+        best = shown[int(np.argmin(cost[i]))][i]
+        change = np.array([np.abs(c[i] - best).max(initial=0.0) for c in shown])
+        lit = sum(int(np.isin(2 * np.asarray(v.geometry.material) + b, codes[i]).sum())
+                  for v in problem.views for b in (0, 1))
+        out.append(Profile(i, grid, cost[i], cols[i], found[i], change, int(mine.sum()) // 3,
+                           int(np.isin(every, codes[i]).sum()), lit))
     return out
+
+
+def _vertex_table(_, view, state) -> tuple:
+    front, back = vertex_colors(view.geometry, view_lighting(view, state), view.key, jnp.float64)
+    return front, (front if back is None else back)
+
+
+def _shown(problem, values, codes: dict, pixels: dict) -> dict:
+    """Per shininess group, the colors (flat) its faces show at `values`: the lit vertices'
+    of every fitted view, front and back side, or the sampled `pixels` with per-fragment
+    lighting."""
+    if problem.scene.shade_model == "phong":
+        return pixels
+    state = problem.params.state(jnp.asarray(values, problem.dtype))
+    out = {i: [] for i in codes}
+    for view in problem.views:
+        lean = view.reduced()
+        front, back = (np.asarray(c) for c in
+                       compiled(_vertex_table, None, lean, state)(lean, state))
+        code = 2 * np.asarray(view.geometry.material)
+        for i, c in codes.items():
+            out[i] += [front[np.isin(code, c)].reshape(-1), back[np.isin(code + 1, c)].reshape(-1)]
+    return {i: np.concatenate(parts) for i, parts in out.items()}
 
 
 def initial_values(problem, seed: int = 0) -> np.ndarray:
@@ -163,7 +219,7 @@ def initial_values(problem, seed: int = 0) -> np.ndarray:
     params = problem.params
     out = params.start_values()
     comp = np.concatenate([[i] * g.size for i, g in enumerate(params.groups)])
-    for prof in profiles(problem, out, seed, at_values=False):
+    for prof in _scan(problem, out, seed, at_values=False, steps=1, from_small=True):
         best = int(np.argmin(prof.cost))
         out[comp == prof.group] = prof.grid[best]
         out[prof.columns] = prof.colors[best]

@@ -17,7 +17,7 @@ import re
 
 from model.fields import FIELDS, MAX_LIGHTS
 
-from .export import ExportError, cells
+from .export import ExportError, cell_texts
 
 _GL_PREFIX = re.compile(r"(GL|GLU|GLX)(_|$)")
 _OWN = ("CALIB_MAYBE_UNUSED", "calib_material", "calib_apply_material", "calib_apply_lights")
@@ -63,7 +63,7 @@ def _c_decls(prefix: str, vals: dict, fields, owner: str, idents: dict) -> list[
         if f.gl is None or not f.numeric or f.name not in vals:
             continue
         ident = _claim(idents, f"{prefix}_{f.name.upper()}", owner)
-        lits = [c + "f" for c in cells(vals[f.name], f)]
+        lits = [c + "f" for c in cell_texts(vals[f.name], f)]
         out.append(f"static const GLfloat {ident}[{f.size}] = {{ {', '.join(lits)} }};"
                    if f.components else f"static const GLfloat {ident} = {lits[0]};")
     return out

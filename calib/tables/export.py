@@ -38,7 +38,7 @@ class ExportError(TableError):
     """A table that cannot be written in the asked format; the message says why and what to do."""
 
 
-def cells(v, f: Field) -> list[str]:
+def cell_texts(v, f: Field) -> list[str]:
     """The text of value `v` of field `f`, one string per component."""
     if f.components == "bool":
         return ["true" if v else "false"]
@@ -88,7 +88,7 @@ def _columns(table: dict, rows) -> tuple[list[dict], list[str]]:
             if f.name not in vals:
                 continue
             unc = _uncertainty(table, f"{path}.{f.name}", f)
-            for i, (col, cell) in enumerate(zip(f.columns(), cells(vals[f.name], f))):
+            for i, (col, cell) in enumerate(zip(f.columns(), cell_texts(vals[f.name], f))):
                 cells[col] = cell
                 if unc is not None and unc[0][i] is not None:
                     cells[f"{col}_stderr"] = repr(float(unc[0][i]))
@@ -146,7 +146,7 @@ def to_md(table: dict) -> str:
                     f"{name} ({vals['path']})" if kind == "light" else name]
             for f in fields:         # a value column, then its ± column (empty unless fitted)
                 unc = _uncertainty(table, f"{path}.{f.name}", f)
-                line.append(" ".join(cells(vals[f.name], f)) if f.name in vals else "")
+                line.append(" ".join(cell_texts(vals[f.name], f)) if f.name in vals else "")
                 line.append("" if unc is None else " ".join(map(_err, *unc)))
             lines.append([c.replace("|", "\\|") for c in line])
         keep = [i for i in range(len(header)) if header[i] != "±"

@@ -1,4 +1,4 @@
-"""Programs kept across processes (calib.aot): the same results, never a stale program."""
+"""Programs kept across processes (calib.solve.programs): the same results, never a stale program."""
 
 import json
 import os
@@ -11,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from calib import aot
+from calib.solve import programs
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -23,8 +23,8 @@ def _program(static, x, tree):
 
 @pytest.fixture
 def folder(tmp_path, monkeypatch):
-    monkeypatch.setattr(aot, "_MEMORY", {})
-    monkeypatch.setattr(aot, "_folder", lambda: tmp_path)
+    programs.forget()
+    monkeypatch.setattr(programs, "folder", lambda: tmp_path)
     return tmp_path
 
 
@@ -35,12 +35,12 @@ def _args():
 def test_a_kept_program_gives_the_traced_programs_result(folder, monkeypatch):
     x, tree = _args()
     want = jax.jit(_program, static_argnums=0)((2.0, 3.0), x, tree)
-    first = aot.compiled(_program, (2.0, 3.0), x, tree)(x, tree)
+    first = programs.compiled(_program, (2.0, 3.0), x, tree)(x, tree)
     assert len(list(folder.glob("*.bin"))) == 1
     # a new process: nothing in memory, the program comes from the file, not from a trace
-    monkeypatch.setattr(aot, "_MEMORY", {})
+    programs.forget()
     monkeypatch.setattr(jax.export, "export", lambda *a, **k: pytest.fail("traced again"))
-    again = aot.compiled(_program, (2.0, 3.0), x, tree)(x, tree)
+    again = programs.compiled(_program, (2.0, 3.0), x, tree)(x, tree)
     for out in (first, again):
         np.testing.assert_array_equal(out[0], want[0])
         np.testing.assert_array_equal(out[1]["b"], want[1]["b"])
@@ -48,25 +48,44 @@ def test_a_kept_program_gives_the_traced_programs_result(folder, monkeypatch):
 
 def test_other_static_values_or_shapes_are_other_programs(folder):
     x, tree = _args()
-    aot.compiled(_program, (2.0, 3.0), x, tree)
-    aot.compiled(_program, (2.0, 3.5), x, tree)
-    aot.compiled(_program, (2.0, 3.0), x[:5], tree)
-    aot.compiled(_program, (2.0, 3.0), x.astype(jnp.float32), tree)
+    programs.compiled(_program, (2.0, 3.0), x, tree)
+    programs.compiled(_program, (2.0, 3.5), x, tree)
+    programs.compiled(_program, (2.0, 3.0), x[:5], tree)
+    programs.compiled(_program, (2.0, 3.0), x.astype(jnp.float32), tree)
     assert len(list(folder.glob("*.bin"))) == 4
-    assert aot.count(_program) == 4
-    out = aot.compiled(_program, (2.0, 3.5), x, tree)(x, tree)
+    assert programs.count(_program) == 4
+    out = programs.compiled(_program, (2.0, 3.5), x, tree)(x, tree)
     np.testing.assert_allclose(out[1]["b"], 3.5)
 
 
 def test_a_damaged_file_is_replaced_not_run(folder, monkeypatch):
     x, tree = _args()
-    aot.compiled(_program, (2.0, 3.0), x, tree)
+    programs.compiled(_program, (2.0, 3.0), x, tree)
     (path,) = folder.glob("*.bin")
     path.write_bytes(b"not a program")
-    monkeypatch.setattr(aot, "_MEMORY", {})
-    out = aot.compiled(_program, (2.0, 3.0), x, tree)(x, tree)
+    programs.forget()
+    out = programs.compiled(_program, (2.0, 3.0), x, tree)(x, tree)
     np.testing.assert_allclose(out[1]["b"], 3.0)
     assert path.read_bytes() != b"not a program"
+
+
+def test_swapped_kept_programs_are_rebuilt_not_run(folder):
+    """Two kept programs whose files are swapped (each loads fine, but belongs to the other
+    key, with other input shapes): both are exported again and give their own results."""
+    x, tree = _args()
+    programs.compiled(_program, (2.0, 3.0), x, tree)
+    programs.compiled(_program, (2.0, 3.0), x[:5], tree)
+    a, b = sorted(folder.glob("*.bin"))
+    blob_a, blob_b = a.read_bytes(), b.read_bytes()
+    a.write_bytes(blob_b)
+    b.write_bytes(blob_a)
+    programs.forget()
+    long = programs.compiled(_program, (2.0, 3.0), x, tree)(x, tree)
+    short = programs.compiled(_program, (2.0, 3.0), x[:5], tree)(x[:5], tree)
+    assert long[0].shape == (7,) and short[0].shape == (5,)
+    np.testing.assert_allclose(long[0], np.sin(np.asarray(x)) * 2 + 3)
+    for path in (a, b):  # each file holds its own program again: its header names its key
+        assert path.read_bytes().startswith(programs.MAGIC + path.stem.encode() + b"\n")
 
 
 def test_a_second_calib_fit_reuses_the_kept_programs_and_fits_the_same(tmp_path):

@@ -135,7 +135,7 @@ def _report(token, cost) -> None:
         sink(float(cost))
 
 
-def _fit_program(static: tuple, u0: jax.Array, data, token: jax.Array) -> tuple:
+def fit_program(static: tuple, u0: jax.Array, data, token: jax.Array) -> tuple:
     """The whole solve as one program: Marquardt's column scaling at u0, the optimistix
     solve on x = u / scale, and the costs. Returns (u, result code (index into
     RESULT_NAMES; len = failed), steps, Σr² at the end, Σr² at the start)."""
@@ -204,7 +204,7 @@ def solve(problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
     tok = jnp.asarray(token, jnp.int32)
     try:
         t0 = time.perf_counter()
-        program = compiled(_fit_program, static, u0, data, tok, persist=progress is None)
+        program = compiled(fit_program, static, u0, data, tok, persist=progress is None)
         t1 = time.perf_counter()
         u, code, steps, cost, start_cost = jax.block_until_ready(program(u0, data, tok))
         t2 = time.perf_counter()
