@@ -98,7 +98,8 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
             solution = refit(solution, found, start, max_steps=max_steps, progress=progress)
             problem = solution.problem
             images = fitted_images(problem, solution.state)
-    diagnosis = diagnose(solution, images=images, profile=profile)
+    # (a solve that did not converge is diagnosed where it stopped; profiles there say little)
+    diagnosis = diagnose(solution, images=images, profile=profile and solution.success)
     result = Fit(problem, solution, np.asarray(start), diagnosis, images, found)
     for i, view in enumerate(scene.views):
         if view.holdout and view.target is not None:

@@ -2,7 +2,7 @@
 
     python experiments/oracle_agreement.py
 
-Renders every scene of tests/test_oracle.py both ways and prints a Markdown table: the
+Renders every scene of examples/oracle.py (those of tests/test_oracle.py) both ways and prints a Markdown table: the
 fraction of pixels within 1/255 in every channel, the covered-pixel IoU, interior pixels off
 by more than 1/255, and the largest difference (edge pixels) in 1/255.
 """
@@ -13,11 +13,10 @@ from pathlib import Path
 
 import tomli_w
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from helpers import agreement  # noqa: E402
-from test_oracle import CASES, OPEN_OBJ  # noqa: E402
-
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from examples.oracle import CASES, OPEN_OBJ  # noqa: E402
 from model import loads_scene  # noqa: E402
+from model.agreement import agreement  # noqa: E402
 from model.opengl import render_gl  # noqa: E402
 
 if __name__ == "__main__":

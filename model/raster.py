@@ -242,6 +242,8 @@ def interpolate(front: jax.Array, back: jax.Array | None, frags: Fragments,
 
 
 def composite(colors: jax.Array, frags: Fragments, background) -> jax.Array:
-    """(height, width, 3) image: fragment colors (P, 3) over the background RGB."""
+    """(height, width, 3) image: fragment colors (P, 3) over the background RGB. A fragment
+    whose pixel index is past the image (padding, calib.problem.batch) is dropped."""
     img = jnp.broadcast_to(jnp.asarray(background, colors.dtype), (frags.height * frags.width, 3))
-    return img.at[jnp.asarray(frags.pixel)].set(colors).reshape(frags.height, frags.width, 3)
+    return img.at[jnp.asarray(frags.pixel)].set(colors, mode="drop").reshape(
+        frags.height, frags.width, 3)

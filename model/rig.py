@@ -59,18 +59,17 @@ class Rig(eqx.Module):
         return thesis_attenuation(self.view_scale) if self.attenuation is None else self.attenuation
 
     def lights(self, eye, center) -> tuple[Light, ...]:
-        """GL_LIGHT0..4 for a camera at `eye` looking at `center` (world coordinates)."""
-        eye = np.asarray(eye, np.float64)
-        center = np.asarray(center, np.float64)
-        dist = float(np.linalg.norm(eye - center))
-        d = (eye - center) / dist
+        """GL_LIGHT0..4 for a camera at `eye` looking at `center` (world coordinates (3,),
+        numbers or traced arrays)."""
         atten = self.atten()
+        eye, center = (jnp.asarray(x, atten.dtype) for x in (eye, center))
+        dist = jnp.sqrt(jnp.sum((eye - center) ** 2))
+        d = (eye - center) / dist
         zero = jnp.zeros_like(atten)
         out = []
         for k, sigma in enumerate(SIGNS):
-            offset = jnp.asarray(sigma * d, atten.dtype) * self.factors * dist / self.view_scale
-            pos = jnp.concatenate([jnp.asarray(center, atten.dtype) + offset,
-                                   jnp.ones((1,), atten.dtype)])
+            offset = jnp.asarray(sigma, atten.dtype) * d * self.factors * dist / self.view_scale
+            pos = jnp.concatenate([center + offset, jnp.ones((1,), atten.dtype)])
             linear = zero if k == 0 else atten
             constant, quadratic = atten, zero
             if self.falloff == "inverse_square":

@@ -191,6 +191,17 @@ def _material(table, where: str) -> Material:
     return Material.make(**v, back=back)
 
 
+MATERIAL_NAME_FORBIDDEN = ".[]*"  # they would make parameter paths ambiguous
+
+
+def _material_name(m: str, name: str) -> bool:
+    if not m or any(c in m for c in MATERIAL_NAME_FORBIDDEN) or m != m.strip():
+        raise SceneError(f"{name}: materials.{m!r}: a material name must be non-empty, without "
+                         "surrounding spaces and without '.', '[', ']' or '*' (they would make "
+                         "parameter paths such as materials.NAME.diffuse ambiguous)")
+    return True
+
+
 def _camera(values: dict, width: int, height: int, where: str) -> Camera:
     try:
         return Camera.make(width=width, height=height, **values)
@@ -239,7 +250,7 @@ def loads_scene(text: str, base: Path = Path("."), name: str = "<scene>") -> Sce
     lights = tuple(Light.make(first + i, **read_table(t, "light", f"{name}: lights[{i}]"))
                    for i, t in enumerate(lights_raw))
     materials = {m: _material(t, f"{name}: materials.{m}")
-                 for m, t in _top(doc, "materials", name).items()}
+                 for m, t in _top(doc, "materials", name).items() if _material_name(m, name)}
     lighting = Lighting(lights, materials, LightModel.make(**lm))
     try:
         validate(lighting, name)

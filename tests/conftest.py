@@ -40,3 +40,24 @@ def gl():
             raise
         pytest.skip(str(e))
     return render_gl
+
+
+@pytest.fixture
+def small_fit(tmp_path):
+    """A small fitting job on disk: examples/scenes/highlight.toml at 48x48, its material at
+    OpenGL's defaults, fitted to the model's 8-bit render of the original (`target.png`).
+    Returns the scene file's path."""
+    import tomli_w
+
+    from calib.tables.io import write_png
+    from examples.scenes import doc, scene
+    from model import render, to_uint8
+
+    d = doc("highlight")
+    d["viewport"] = {"width": 48, "height": 48}
+    write_png(tmp_path / "target.png", to_uint8(render(scene(d))))
+    d["materials"] = {name: {} for name in d["materials"]}
+    d["views"] = [{"target": "target.png"}]
+    path = tmp_path / "fit.toml"
+    path.write_text(tomli_w.dumps(d))
+    return path

@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from helpers import agreement
+from model.agreement import agreement
 from model import (Camera, Light, Lighting, LightModel, Material, Mesh, Scene, View, astype,
                    generic_key, image, lighting_key, prepare, shade_vertices, vertex_colors)
 from model.lighting import ATTENUATION_FLOOR, safe_pow

@@ -188,12 +188,9 @@ def test_saturated_targets_warn_or_fail(tmp_path):
     assert any(issubclass(x.category, FitWarning) for x in w)
 
 
-def test_cli_fit_that_does_not_converge_exits_non_zero(tmp_path):
-    scene = tmp_path / "s.toml"
-    scene.write_text((ROOT / "examples/thesis/fit.toml").read_text()
-                     .replace('target = "target.png"', f'target = "{ROOT}/examples/thesis/target.png"'))
+def test_cli_fit_that_does_not_converge_exits_non_zero(small_fit, tmp_path):
     out, rep = tmp_path / "fitted.toml", tmp_path / "report.json"
-    p = subprocess.run([sys.executable, "-m", "calib.cli", "fit", str(scene), "-o", str(out),
+    p = subprocess.run([sys.executable, "-m", "calib.cli", "fit", str(small_fit), "-o", str(out),
                         "--report", str(rep), "--max-steps", "2", "--quiet", "--no-init"],
                        capture_output=True, text=True)
     assert p.returncode == 1, p.stderr

@@ -1,8 +1,6 @@
 """The non-quadratic losses (CIELAB ΔE00, robust), the thesis prior, and the fit's pictures."""
 
 import json
-import subprocess
-import sys
 
 import imageio.v3 as iio
 import numpy as np
@@ -66,18 +64,20 @@ def test_thesis_prior_fixes_the_rig_gauge(tmp_path):
     assert not held.unidentified and held.identified.all()
 
 
-def test_cli_draws_residual_image_and_convergence_plot(tmp_path):
+def test_cli_draws_residual_image_and_convergence_plot(tmp_path, capsys, monkeypatch):
+    import calib.cli
+
+    monkeypatch.setattr(calib.cli, "_jax_cache", lambda: None)
     truth, target = _truth(tmp_path)
     (tmp_path / "s.toml").write_text(tomli_w.dumps(
         {**SMALL, "materials": {k: {} for k in SMALL["materials"]},
          "views": [{"target": "t.png"}]}))
     iio.imwrite(tmp_path / "t.png", to_uint8(target))
-    p = subprocess.run([sys.executable, "-m", "calib.cli", "fit", str(tmp_path / "s.toml"),
-                        "-o", str(tmp_path / "f.toml"), "--report", str(tmp_path / "r.json"),
-                        "--residual-image", str(tmp_path / "res.png"),
-                        "--convergence-plot", str(tmp_path / "conv.png"), "--quiet"],
-                       capture_output=True, text=True)
-    assert p.returncode == 0, p.stderr
+    code = calib.cli.main(["fit", str(tmp_path / "s.toml"), "-o", str(tmp_path / "f.toml"),
+                           "--report", str(tmp_path / "r.json"),
+                           "--residual-image", str(tmp_path / "res.png"),
+                           "--convergence-plot", str(tmp_path / "conv.png"), "--quiet"])
+    assert code == 0, capsys.readouterr().err
     for name in ("res.png", "conv.png"):
         img = iio.imread(tmp_path / name)
         assert img.ndim == 3 and img.shape[0] > 100 and img.std() > 5

@@ -2,9 +2,6 @@
 they were never there."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import imageio.v3 as iio
 import numpy as np
@@ -21,7 +18,6 @@ from model import loads_scene, render, to_uint8
 
 ALL, SPOT = list(DEFAULT_FREE), doc("spot")
 
-ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -61,10 +57,10 @@ def test_painted_pixels_are_found_and_the_refit_is_the_clean_fit(spot):
     assert np.all(found.masks[0][bad])
     assert found.pixels - bad.sum() <= 0.25 * bad.sum()
     assert find(clean_fit).pixels == 0
-    programs = programs.count(solve_module.fit_program)
+    solves = programs.count(solve_module.fit_program)
     refit = outliers.refit(dirty_fit, found, start)
     assert refit.success
-    assert programs.count(solve_module.fit_program) == programs  # the reduced residual kept its shape
+    assert programs.count(solve_module.fit_program) == solves  # the reduced residual kept its shape
     fresh = setup(at_defaults(truth), ALL, targets=[painted], masks=[~found.masks[0]])
     np.testing.assert_allclose(refit.values, solve(fresh, start=start).values, atol=1e-6)
     err = lambda r: np.abs(r.values - true).max()
@@ -85,7 +81,11 @@ def test_a_clean_fit_leaves_nothing_out_and_a_wrong_scene_keeps_its_pixels(spot)
     assert mismatch.fraction > outliers.MAX_FRACTION and not mismatch.excluded
 
 
-def test_calib_fit_reports_and_leaves_out_the_painted_pixels(spot):
+def test_calib_fit_reports_and_leaves_out_the_painted_pixels(spot, capsys, monkeypatch):
+    """`calib fit` (in this process, sharing its compiled programs with the tests above)."""
+    import calib.cli
+
+    monkeypatch.setattr(calib.cli, "_jax_cache", lambda: None)
     truth, _, painted, bad, tmp = spot
     write_png(tmp / "painted.png", np.rint(painted * 255).astype(np.uint8))
     doc = json.loads(json.dumps(SPOT))
@@ -94,12 +94,11 @@ def test_calib_fit_reports_and_leaves_out_the_painted_pixels(spot):
     reports = {}
     for flag in (("--convergence-plot", str(tmp / "conv.png")), ("--keep-outliers",)):
         rep = tmp / f"report{len(flag)}.json"
-        p = subprocess.run([sys.executable, "-m", "calib.cli", "fit", str(tmp / "fit.toml"),
-                            "--target", str(tmp / "painted.png"), "-o", str(tmp / "f.toml"),
-                            "--report", str(rep), "--quiet", *flag], capture_output=True,
-                           text=True, cwd=ROOT)
-        assert p.returncode == 0, p.stderr
-        reports[flag] = (json.loads(rep.read_text()), p.stdout)
+        code = calib.cli.main(["fit", str(tmp / "fit.toml"), "--target", str(tmp / "painted.png"),
+                               "-o", str(tmp / "f.toml"), "--report", str(rep), "--quiet", *flag])
+        out, err = capsys.readouterr()
+        assert code == 0, err
+        reports[flag] = (json.loads(rep.read_text()), out)
     rep, out = reports[("--convergence-plot", str(tmp / "conv.png"))]
     assert rep["outliers"]["excluded"] and rep["outliers"]["pixels"] >= bad.sum()
     assert f"left out {rep['outliers']['pixels']} pixels" in out

@@ -88,13 +88,13 @@ def test_swapped_kept_programs_are_rebuilt_not_run(folder):
         assert path.read_bytes().startswith(programs.MAGIC + path.stem.encode() + b"\n")
 
 
-def test_a_second_calib_fit_reuses_the_kept_programs_and_fits_the_same(tmp_path):
+def test_a_second_calib_fit_reuses_the_kept_programs_and_fits_the_same(small_fit, tmp_path):
     cache = tmp_path / "cache"
     reports = []
     for run in range(2):
         rep = tmp_path / f"report{run}.json"
         p = subprocess.run([sys.executable, "-m", "calib.cli", "fit",
-                            str(ROOT / "examples/thesis/fit.toml"), "-o", str(tmp_path / "f.toml"),
+                            str(small_fit), "-o", str(tmp_path / "f.toml"),
                             "--report", str(rep), "--quiet"], capture_output=True, text=True,
                            env={**os.environ, "CALIB_CACHE": str(cache)})
         assert p.returncode == 0, p.stderr

@@ -28,7 +28,7 @@ import numpy as np
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from helpers import agreement
+from model.agreement import agreement
 from model import (Camera, Fragments, Light, Lighting, LightModel, Material, Mesh, Scene, View,
                    ViewGeometry, astype, generic_key, image, lighting_key, prepare,
                    shade_vertices, to_uint8)

@@ -29,7 +29,6 @@ from model.fields import FIELDS, Field, field
 KINDS = {"materials": "material", "lights": "light", "light_model": "light_model",
          "rig": "rig", "views": "view"}
 _SEPARATORS = re.compile(r"([.\[\]])")
-NAME_FORBIDDEN = ".[]*"  # characters a material name cannot hold: they would make paths ambiguous
 
 
 class PathError(ValueError):

@@ -20,6 +20,7 @@ from model.render import prepare
 from model.scene import Scene, resolve_lighting
 
 from ..solve.programs import compiled
+from .batch import stack
 from .params import Params, State, make_state, select
 from .residual import LOSSES, Spec, ViewData, prepare_view, rows
 from .targets import FitError, Target, load_target
@@ -61,12 +62,13 @@ class Problem:
     def spec(self) -> Spec:
         return Spec(self.params.groups, self.loss, self.reduce, jnp.dtype(self.dtype).name)
 
-    @property
+    @cached_property
     def data(self):
-        """The arrays of the fit, passed to compiled code as arguments (not constants)."""
+        """The arrays of the fit, passed to compiled code as arguments (not constants): the
+        views stacked (calib.problem.batch), the base State, the prior."""
         prior = None if self.prior is None else tuple(jnp.asarray(a, self.dtype) for a in self.prior)
         views = tuple(v.reduced() for v in self.views) if self.reduce else self.views
-        return views, self.params.base, prior
+        return stack(views), self.params.base, prior
 
     def residual(self, values) -> jax.Array:
         """The residual vector at physical `values` (for diagnostics outside the solver)."""

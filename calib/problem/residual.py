@@ -35,6 +35,7 @@ from model.scene import resolve_lighting
 from model.state import Lighting
 
 from .color import delta_e_2000_srgb_terms
+from .batch import each
 from .params import Params
 from .targets import Target, to_display
 
@@ -69,8 +70,8 @@ class ViewData(eqx.Module):
     scales with the visible mesh, and a mask that drops pixels changes none of its shapes."""
 
     geometry: ViewGeometry
-    eye: tuple = eqx.field(static=True)
-    center: tuple = eqx.field(static=True)
+    eye: np.ndarray
+    center: np.ndarray
     key: LightingKey = eqx.field(static=True)
     sel: np.ndarray
     target: np.ndarray
@@ -82,8 +83,8 @@ class ViewData(eqx.Module):
     const: float
     n_values: int
     linear: np.ndarray | None = None
-    weight: float = eqx.field(static=True, default=1.0)
-    index: int = eqx.field(static=True, default=0)
+    weight: np.ndarray = 1.0
+    index: np.ndarray = 0
 
     def reduced(self) -> "ViewData":
         return eqx.tree_at(lambda v: (v.sel, v.target, v.sqrt_w, v.linear, v.geometry.frags,
@@ -142,9 +143,9 @@ def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: 
         corner = frags.vertex[first]
     const += float(np.sum(w[:, None] * y ** 2) - np.sum(d ** 2))
     front = frags.front[slots]
-    return ViewData(geometry, tuple(eye), tuple(center), key, sel, y, np.sqrt(w),
-                    A, d, corner, front, const, int(counted.sum()) * 3, linear, float(weight),
-                    index)
+    return ViewData(geometry, np.asarray(eye, np.float64), np.asarray(center, np.float64), key,
+                    sel, y, np.sqrt(w), A, d, corner, front, np.float64(const),
+                    np.int64(counted.sum() * 3), linear, np.float64(weight), np.int32(index))
 
 
 def _first_index(tri: np.ndarray, slots: np.ndarray) -> np.ndarray:
@@ -179,8 +180,8 @@ def shown(view: ViewData, state, dtype) -> jnp.ndarray:
     where it is fitted, else as prepared."""
     if view.linear is None:
         return jnp.asarray(view.target, dtype)
-    return to_display(jnp.asarray(view.linear, dtype), "linear",
-                      state.views[view.index].exposure.astype(dtype))
+    exposure = jnp.stack([v.exposure for v in state.views])[view.index]
+    return to_display(jnp.asarray(view.linear, dtype), "linear", exposure.astype(dtype))
 
 
 def reduced_rows(view: ViewData, state, dtype) -> jnp.ndarray:
@@ -213,13 +214,15 @@ def full_rows(view: ViewData, state, dtype, loss: str = "rgb", scale: float = 2.
 
 
 def rows(spec: Spec, values: jnp.ndarray, data) -> jnp.ndarray:
-    """The residual vector at physical `values` (n,); data = (views, base State, prior), the
-    prior (mean (n,), √weights (n,)) or None."""
-    views, base, prior = data
+    """The residual vector at physical `values` (n,); data = (batches of views (batch.stack),
+    base State, prior), the prior (mean (n,), √weights (n,)) or None. One view's rows are
+    mapped over each batch; the vector is the views' rows in order, then the prior's."""
+    batches, base, prior = data
     dtype = jnp.dtype(spec.dtype)
     state = Params(base, spec.groups).state(values)
-    parts = [reduced_rows(v, state, dtype) if spec.reduce else
-             full_rows(v, state, dtype, spec.loss) for v in views]
+    one = (lambda v: reduced_rows(v, state, dtype)) if spec.reduce else \
+        (lambda v: full_rows(v, state, dtype, spec.loss))
+    parts = each(batches, one)
     if prior is not None:
         mean, sw = prior
         parts.append(sw * (values - mean))

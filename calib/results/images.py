@@ -15,17 +15,21 @@ from model.lighting import lighting_key
 from model.render import image, prepare
 from model.scene import resolve_lighting
 
+from ..problem.batch import each, stack
 from ..problem.residual import view_lighting
 from ..solve.programs import compiled
 
 
-def _view_image(_, view, state) -> jax.Array:
-    return image(view.geometry, view_lighting(view, state), view.key, jnp.float64)
+def _images(_, batches, state) -> list:
+    return each(batches, lambda v: image(v.geometry, view_lighting(v, state), v.key,
+                                         jnp.float64), cut=None)
 
 
 def fitted_images(problem, state) -> list[np.ndarray]:
-    """(H, W, 3) float64 unrounded image of `state` in every fitted view of `problem`."""
-    return [np.asarray(compiled(_view_image, None, v, state)(v, state)) for v in problem.views]
+    """(H, W, 3) float64 unrounded image of `state` in every fitted view of `problem` (one
+    program for all views)."""
+    batches = stack(problem.views)
+    return [np.asarray(x) for x in compiled(_images, None, batches, state)(batches, state)]
 
 
 def _scene_image(key, geometry, lighting) -> jax.Array:

@@ -42,13 +42,18 @@ def touches(params) -> tuple:
     return tuple(out)
 
 
+def rows_per_unit(view, reduce: bool) -> int:
+    """Residual rows per unit: a triangle slot's 3·rows (reduced), a fragment's 3 channels."""
+    return int(np.shape(view.A)[-2]) * 3 if reduce else 3
+
+
 def unit_materials(view, reduce: bool, xp=np):
     """(units, corners) material ids (into `view.geometry.material_names`) of the vertices each
     unit of rows reads, and the rows per unit: a triangle slot's 3·rows (reduced) or a counted
     fragment's 3 channels (full; flat shading reads the provoking vertex only)."""
     material = xp.asarray(view.geometry.material)
     if reduce:
-        return material[xp.asarray(view.corner)], int(np.shape(view.A)[1]) * 3
+        return material[xp.asarray(view.corner)], rows_per_unit(view, True)
     sel = xp.asarray(view.sel)
     flat = view.geometry.flat_vertex
     vertex = (xp.asarray(flat)[sel][:, None] if flat is not None
@@ -117,17 +122,26 @@ class Units(eqx.Module):
             start += n
 
 
-def units(classes: tuple, views, reduce: bool, n_prior: int) -> Units:
+def units(classes: tuple, batches, reduce: bool, n_prior: int) -> Units:
     """The residual's `Units` (a pytree: its class arrays are computed from data in the
-    program); prior row j is a unit of class len(classes) + j."""
-    parts, per = [], []
-    for view in views:
-        ids, p = unit_materials(view, reduce, jnp)
-        names = view.geometry.material_names
+    program) for the views stacked in `batches` (calib.problem.batch), in the views' order;
+    prior row j is a unit of class len(classes) + j."""
+    found = {}
+    for batch in batches:
+        names = batch.views.geometry.material_names
         table = np.array([[m in cls for m in names] for cls in classes], bool)  # (K, M)
-        sets = (ids[:, :, None] == jnp.arange(len(names))).any(axis=1)  # (units, M)
-        parts.append(jnp.argmax((sets[:, None, :] == table[None]).all(axis=-1), axis=1))
-        per.append(p)
+
+        def unit_classes(view):
+            ids, _ = unit_materials(view, reduce, jnp)
+            sets = (ids[:, :, None] == jnp.arange(len(names))).any(axis=1)  # (units, M)
+            return jnp.argmax((sets[:, None, :] == table[None]).all(axis=-1), axis=1)
+
+        stacked = jax.vmap(unit_classes)(batch.views)
+        p = rows_per_unit(batch.views, reduce)
+        for b, (i, n) in enumerate(zip(batch.position, batch.rows)):
+            found[i] = (stacked[b, :n // p], p)
+    parts = [found[i][0] for i in sorted(found)]
+    per = [found[i][1] for i in sorted(found)]
     if n_prior:
         parts.append(len(classes) + jnp.arange(n_prior))
         per.append(1)

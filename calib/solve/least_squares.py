@@ -60,7 +60,8 @@ def config(problem) -> Config:
 
 
 def rows(config: Config, values: jax.Array, data, structure=None) -> jax.Array:
-    """The residual vector for physical `values` (n,); data = (views, base State, prior).
+    """The residual vector for physical `values` (n,); data = (batches of views, base State,
+    prior) (calib.problem.Problem.data).
     Its derivatives come from config.colors' grouped tangents where set; structure:
     `structure_of(config, data)` computed once by the caller (a solve, outside its loop), else
     computed where a derivative needs it."""
@@ -72,10 +73,10 @@ def rows(config: Config, values: jax.Array, data, structure=None) -> jax.Array:
 
 def structure_of(config: Config, data) -> tuple:
     """(Units, P (classes, groups, n)) of calib.solve.jacobian."""
-    views, _, prior = data
+    batches, _, prior = data
     n_prior = 0 if prior is None else len(prior[0])
     P = grouping.selection(config.touch, config.colors, config.classes, n_prior)
-    return grouping.units(config.classes, views, config.spec.reduce, n_prior), P
+    return grouping.units(config.classes, batches, config.spec.reduce, n_prior), P
 
 
 def _lazy(config: Config, data, structure):

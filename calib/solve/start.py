@@ -32,6 +32,7 @@ from scipy.optimize import lsq_linear
 
 from model.render import vertex_colors
 
+from ..problem.batch import each, stack
 from ..problem.residual import view_lighting
 from .programs import compiled
 from .least_squares import jacobian
@@ -190,9 +191,13 @@ def _scan(problem, values, seed, at_values, steps, from_small) -> list[Profile]:
     return out
 
 
-def _vertex_table(_, view, state) -> tuple:
-    front, back = vertex_colors(view.geometry, view_lighting(view, state), view.key, jnp.float64)
-    return front, (front if back is None else back)
+def _vertex_tables(_, batches, state) -> list:
+    def table(view):
+        front, back = vertex_colors(view.geometry, view_lighting(view, state), view.key,
+                                    jnp.float64)
+        return front, (front if back is None else back)
+
+    return each(batches, table, cut="vertices")
 
 
 def _shown(problem, values, codes: dict, pixels: dict) -> dict:
@@ -203,10 +208,10 @@ def _shown(problem, values, codes: dict, pixels: dict) -> dict:
         return pixels
     state = problem.params.state(jnp.asarray(values, problem.dtype))
     out = {i: [] for i in codes}
-    for view in problem.views:
-        lean = view.reduced()
-        front, back = (np.asarray(c) for c in
-                       compiled(_vertex_table, None, lean, state)(lean, state))
+    batches = stack([v.reduced() for v in problem.views])
+    tables = compiled(_vertex_tables, None, batches, state)(batches, state)
+    for view, (front, back) in zip(problem.views, tables):
+        front, back = np.asarray(front), np.asarray(back)
         code = 2 * np.asarray(view.geometry.material)
         for i, c in codes.items():
             out[i] += [front[np.isin(code, c)].reshape(-1), back[np.isin(code + 1, c)].reshape(-1)]

@@ -1,4 +1,9 @@
-"""Comparing the model's images with Mesa's, as the renderer issue measures them."""
+"""How closely the model's image agrees with real OpenGL's, on the measures the project's
+oracle tests assert (docs/opengl.md): the fraction of pixels within 1/255 in every channel, the
+coverage IoU, and pixels off by more than 1/255 inside a triangle (no edge rule explains them).
+
+    agreement(scene, render_gl(scene)).assert_ok("label")
+"""
 
 from __future__ import annotations
 
@@ -6,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model import prepare, render, to_uint8
+from .render import prepare, render, to_uint8
 
 
 @dataclass

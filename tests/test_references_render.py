@@ -1,0 +1,105 @@
+"""The Mitsuba 3 reference set (experiments/references.py, examples/references/).
+
+A tiny render (32x32, one material view) is made again and compared with the committed one
+(Mitsuba comes with `pip install -e '.[references]'`; without it that test skips, except in
+CI (CI set), where a missing mitsuba is a failure), and the committed targets are checked:
+16-bit, consistent with their sRGB copies and scene files, masks on the GL mesh.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+REFS = ROOT / "examples" / "references"
+sys.path.insert(0, str(ROOT / "experiments"))
+
+
+@pytest.fixture(scope="module")
+def references():
+    """experiments/references.py, once mitsuba is known to import."""
+    try:
+        import mitsuba  # noqa: F401
+    except ImportError as e:
+        if os.environ.get("CI"):
+            raise AssertionError("mitsuba is required in CI: pip install -e '.[references]'") from e
+        pytest.skip(f"mitsuba is not installed ({e}); pip install -e '.[references]'")
+    import references as refs
+
+    return refs
+
+
+def test_tiny_render_agrees_with_the_committed_one(references):
+    """Any variant (llvm_ad_rgb or scalar_rgb) draws other random numbers than the committed
+    render's, so the images differ by Monte Carlo noise: tiny.json holds its level, the RMS
+    difference of two renders with different seeds. Two independent renders differ by about
+    that, so the RMS difference must stay within 1.5 times it (a wrong light, material,
+    camera or mirror image is many times larger), and the means within 1 % (noise moves the
+    mean by about 0.1 %)."""
+    meta = json.loads((REFS / "tiny" / "tiny.json").read_text())
+    ref = np.load(REFS / "tiny" / "render.npy").astype(np.float64)
+    new = references.render_tiny(**meta["args"])
+    assert new.shape == ref.shape == (meta["args"]["size"],) * 2 + (3,)
+    rms = float(np.sqrt(np.mean((new - ref) ** 2)))
+    assert rms <= 1.5 * meta["noise_rms"] + 1e-7, (rms, meta["noise_rms"])
+    assert abs(new.mean() - ref.mean()) <= 0.01 * ref.mean()
+    assert ref.max() > 10 * meta["noise_rms"]                 # the committed render is no blank
+
+
+def _views():
+    index = json.loads((REFS / "references.json").read_text())
+    return [(name, v["view"]) for name, f in index["folders"].items() for v in f["views"]]
+
+
+@pytest.mark.parametrize("name, view", _views())
+def test_targets_are_16_bit_and_match_their_scene_file(name, view):
+    """viewN.png reads back as 16 bits (pypng; Pillow and imageio's default plugin would
+    return 8 of them), with more than 256 distinct values, and agrees with its sRGB copy
+    through the scene file's encoding and exposure; the mask is 8-bit 0/255."""
+    import imageio.v3 as iio
+    import png
+    from reference_materials import linear_to_srgb
+
+    folder = REFS / name
+    scene = tomllib.loads((folder / "scene.toml").read_text())
+    v = scene["views"][view]
+    assert v["target"] == f"view{view}.png" and v["encoding"] == "linear"
+    width, height, rows, info = png.Reader(filename=str(folder / v["target"])).asDirect()
+    assert info["bitdepth"] == 16 and info["planes"] == 3
+    target = np.vstack([np.asarray(r, np.uint16) for r in rows]).reshape(height, width, 3)
+    assert (width, height) == (scene["viewport"]["width"], scene["viewport"]["height"])
+    assert len(np.unique(target)) > 256
+    radiance = v["exposure"] * target / 65535.0
+    srgb = iio.imread(folder / f"view{view}_srgb.png").astype(int)
+    expected = np.rint(linear_to_srgb(radiance) * 255).astype(int)
+    assert np.abs(expected - srgb)[target < 65535].max() <= 1
+    mask = iio.imread(folder / v["mask"])
+    assert mask.dtype == np.uint8 and set(np.unique(mask)) <= {0, 255} and mask.any()
+
+
+def test_scene_files_load_and_masks_lie_on_the_gl_mesh():
+    """Each folder's scene.toml loads with the project's parser (the new view keys removed
+    while the parser does not know them), has 6 views of which 2 are held out, and every
+    counted mask pixel is covered by the project's rasterization of the GL-side mesh (a
+    mirrored or shifted camera would fail here)."""
+    import imageio.v3 as iio
+    import references as refs
+    from model.render import prepare
+
+    for name in refs.FOLDERS:
+        path = REFS / name / "scene.toml"
+        doc = tomllib.loads(path.read_text())
+        assert len(doc["views"]) == 6
+        assert sum(v.get("holdout", False) for v in doc["views"]) == 2
+        scene = refs.gl_scene(path.read_text(), path.parent)
+        for i, view in enumerate(scene.views):
+            mask = iio.imread(view.mask) > 0
+            covered = prepare(scene, i).frags.coverage()
+            assert mask.sum() > 1000 and not (mask & ~covered).any(), (name, i)
