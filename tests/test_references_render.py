@@ -79,7 +79,11 @@ def test_targets_are_16_bit_and_match_their_scene_file(name, view):
     radiance = v["exposure"] * target / 65535.0
     srgb = iio.imread(folder / f"view{view}_srgb.png").astype(int)
     expected = np.rint(linear_to_srgb(radiance) * 255).astype(int)
-    assert np.abs(expected - srgb)[target < 65535].max() <= 1
+    # the 16-bit store quantizes L / exposure: half a step of it moves the sRGB value by up to
+    # 12.92 · exposure / (2 · 65535) (the steepest, linear part of sRGB), on top of the
+    # 8-bit copy's rounding
+    tolerance = 1 + int(255 * 12.92 * v["exposure"] / (2 * 65535) > 0.5)
+    assert np.abs(expected - srgb)[target < 65535].max() <= tolerance
     mask = iio.imread(folder / v["mask"])
     assert mask.dtype == np.uint8 and set(np.unique(mask)) <= {0, 255} and mask.any()
 
