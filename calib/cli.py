@@ -22,13 +22,11 @@ from pathlib import Path
 
 
 def _jax_cache() -> None:
-    """Persistent XLA compilation cache, so a second `calib fit` skips compiling."""
-    import jax
+    """Compiled programs kept in $CALIB_CACHE (default ~/.cache/calib/jax), so a second
+    `calib fit` neither traces nor compiles."""
+    from .solve.programs import use_cache
 
-    folder = os.environ.get("CALIB_CACHE", str(Path.home() / ".cache" / "calib" / "jax"))
-    jax.config.update("jax_compilation_cache_dir", folder)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-    jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
+    use_cache(os.environ.get("CALIB_CACHE", str(Path.home() / ".cache" / "calib" / "jax")))
 
 
 class UsageError(ValueError):
@@ -43,19 +41,29 @@ def _view(scene, view: int) -> int:
 
 
 def cmd_render(args) -> int:
-    from model import load_scene, render, to_uint8
+    import numpy as np
+
+    from model import image, load_scene, prepare, to_uint8
 
     from .tables.io import check_outputs, write_png
 
     scene = load_scene(args.scene)
     check_outputs({"-o": args.output}, scene.inputs)
     view = _view(scene, args.view)
+    geometry = prepare(scene, view)
+    if len(geometry.frags.pixel) == 0:
+        p = scene.mesh.positions[scene.mesh.triangles]
+        area = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+        why = ("every triangle of the mesh has zero area" if not np.any(area > 0) else
+               "the mesh lies outside the view or behind the camera")
+        print(f"calib render: warning: view {view} covers no pixel ({why}); the image is "
+              "the background only", file=sys.stderr)
     if args.backend == "opengl":
         from model.opengl import render_gl
 
         img = render_gl(scene, view)
     else:
-        img = to_uint8(render(scene, view))
+        img = to_uint8(np.asarray(image(geometry, scene.lighting_for(view))))
     write_png(args.output, img)
     print(f"wrote {args.output} ({scene.width}x{scene.height}, view {view}, {args.backend})")
     return 0
@@ -104,6 +112,8 @@ def _print_fit(result, rep: dict) -> None:
     errs = rep["image_errors"]
     print(f"\nsolver {sol.solver}: {sol.status} after {sol.steps} steps; compile "
           f"{sol.compile_s:.1f} s, run {sol.run_s:.1f} s")
+    if len(sol.stages) > 1:
+        print("  stages: " + "; ".join(sol.stages))
     print(f"image: {_errors(errs)}, saturated {errs['saturated_target']:.1%} of target channels")
     for i, e in result.holdout.items():
         print(f"held-out view {i}: {_errors(e)}")
@@ -263,6 +273,7 @@ def parser() -> argparse.ArgumentParser:
 def expected_errors() -> tuple:
     """The error types a user's input can cause: each says what is wrong in one line."""
     from model import CameraError, MeshError, PresetError, SceneError, StateError
+    from model.budget import BudgetError
 
     from .problem import FitError, ParamError, PathError
     from .solve import SolveError
@@ -270,7 +281,7 @@ def expected_errors() -> tuple:
     from .tables.io import OutputError
 
     return (SceneError, StateError, MeshError, CameraError, PresetError, FitError, ParamError,
-            PathError, SolveError, TableError, OutputError, UsageError)
+            PathError, SolveError, TableError, OutputError, UsageError, BudgetError)
 
 
 def main(argv=None) -> int:

@@ -9,12 +9,25 @@ A GL polygon of n > 3 vertices is stored as the fan (v0, v_i, v_i+1) that GL dra
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 
 class MeshError(ValueError):
     """A malformed mesh or mesh file; the message names the file and line."""
+
+
+MAX_TRIANGLES = 4_000_000   # about 1 KB per triangle while a view is prepared: ~4 GB
+MAX_OBJ_BYTES = 400 << 20   # an OBJ file of more text than this holds more triangles than that
+
+
+def check_size(triangles: int, what: str) -> None:
+    """MeshError when a mesh of `triangles` triangles would exceed MAX_TRIANGLES (checked
+    before it is built)."""
+    if triangles > MAX_TRIANGLES:
+        raise MeshError(f"{what}: {triangles:,} triangles; at most {MAX_TRIANGLES:,} (about "
+                        "1 KB each while a view is prepared)")
 
 
 @dataclass(frozen=True, eq=False)
@@ -297,6 +310,10 @@ def load_obj(path, default_material: str, crease_angle_deg: float = 30.0) -> Mes
     `crease_angle_deg`. `vt`, `o`, `g`, `s`, `mtllib`, other statements and comments are
     ignored. Every problem raises MeshError naming the file, the line and what is wrong."""
     try:
+        size = Path(path).stat().st_size
+        if size > MAX_OBJ_BYTES:
+            raise MeshError(f"{path}: {size:,} bytes of OBJ text; at most {MAX_OBJ_BYTES:,} "
+                            f"(about {MAX_TRIANGLES:,} triangles)")
         with open(path, "rb") as file:
             data = file.read()
     except FileNotFoundError:
@@ -353,6 +370,7 @@ def load_obj(path, default_material: str, crease_angle_deg: float = 30.0) -> Mes
         raise MeshError(f"{path}:{pending_line}: line continuation '\\' at the end of the file")
     if not faces:
         raise MeshError(f"{path}: no faces (an OBJ mesh needs at least one 'f' statement)")
+    check_size(sum(len(f[1]) - 2 for f in faces), str(path))
     for lineno, v_idx, n_idx, _ in faces:
         for idx, count, what in ((v_idx, len(positions), "vertex"), (n_idx or [], len(vns),
                                                                      "normal")):

@@ -2,8 +2,9 @@
 (`scale`, then `translate`) and optionally subdivided (`subdivide = k` splits every triangle
 into k², `max_edge = L` picks the smallest k that makes every edge at most L long).
 
-Sizes are checked before anything is allocated: a mesh of more than MAX_TRIANGLES triangles
-(after subdivision) is refused with the count and the limit.
+Sizes are checked before anything is allocated: a mesh of more than model.mesh.MAX_TRIANGLES
+triangles (an OBJ file, a shape, or after subdivision) is refused with the count and the
+limit.
 """
 
 from __future__ import annotations
@@ -15,14 +16,13 @@ from pathlib import Path
 import numpy as np
 
 from . import mesh as meshes
-from .mesh import Mesh
+from .mesh import Mesh, MeshError, check_size
 from .subdivide import count_for, subdivide
 
 class ObjectError(ValueError):
     """A bad `[[objects]]` key; the message starts with the key."""
 
 
-MAX_TRIANGLES = 4_000_000   # about 1 KB per triangle while a view is prepared: ~4 GB
 OBJECT_KEYS = {"mesh": str, "material": str, "params": dict, "crease_angle": float,
                "scale": float, "translate": "xyz", "subdivide": "count", "max_edge": float}
 
@@ -71,12 +71,8 @@ def _subdivided(m: Mesh, values: dict) -> Mesh:
         if not values["max_edge"] > 0:
             raise ObjectError(f"max_edge = {values['max_edge']}: must be > 0")
         k = count_for(m, values["max_edge"])
-    check_size(len(m.triangles) * k * k, f"subdivide = {k}" if k > 1 else "mesh")
+    try:
+        check_size(len(m.triangles) * k * k, f"subdivide = {k}")
+    except MeshError as e:
+        raise ObjectError(str(e)) from None
     return subdivide(m, k)
-
-
-def check_size(triangles: int, what: str) -> None:
-    """ObjectError when a mesh of `triangles` triangles exceeds MAX_TRIANGLES."""
-    if triangles > MAX_TRIANGLES:
-        raise ObjectError(f"{what}: {triangles:,} triangles; at most {MAX_TRIANGLES:,} "
-                        "(about 1 KB each while a view is prepared)")

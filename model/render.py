@@ -19,6 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .budget import check_view
 from .lighting import LightingKey, lighting_key, shade_points, shade_vertices
 from .raster import Fragments, clip_coordinates, composite, interpolate, rasterize
 from .scene import Scene
@@ -47,9 +48,11 @@ class ViewGeometry(eqx.Module):
 
 
 def prepare(scene: Scene, view: int = 0) -> ViewGeometry:
-    """Rasterize view `view` of `scene` once and keep only what its lighting reads."""
+    """Rasterize view `view` of `scene` once and keep only what its lighting reads
+    (model.budget.BudgetError first when that would need more memory than there is)."""
     cam = scene.views[view].camera
     mesh = scene.mesh
+    check_view(scene.width, scene.height, len(mesh.triangles), "render")
     clip = clip_coordinates(cam.projection, cam.modelview, mesh.positions)
     frags = rasterize(clip, mesh.triangles, scene.width, scene.height)
     used, compact = np.unique(frags.vertex, return_inverse=True)

@@ -18,7 +18,7 @@ from itertools import pairwise
 
 import numpy as np
 
-from .mesh import Mesh, build_mesh
+from .mesh import Mesh, build_mesh, check_size
 
 # corner k of a hexahedron is (ix, iy, iz) = (k & 1, k >> 1 & 1, k >> 2) along its right-handed
 # local axes (x, y, z); the six faces, counter-clockwise seen from outside: -x +x -y +y -z +z
@@ -74,6 +74,7 @@ class _Parts:
     def add(self, corners: np.ndarray, material: str) -> None:
         """corners (S, 8, 3) or (8, 3), laid out as `HEX_FACES` expects."""
         corners = np.asarray(corners, float).reshape(-1, 8, 3)
+        check_size(12 * (sum(len(c) for c in self.corners) + len(corners)), "shape")
         self.corners.append(corners)
         self.materials += [material] * (6 * len(corners))
 
@@ -86,13 +87,23 @@ class _Parts:
         return build_mesh(corners.reshape(-1, 3), faces, self.materials)
 
 
+MAX_COUNT = 10_000  # largest count parameter (segments, rings, bays, stories, ...)
+
+
 def _check(**values) -> None:
-    """Each keyword is (value, minimum, is_integer); raise ValueError naming the bad ones."""
+    """Each keyword is (value, minimum, is_integer); raise ValueError naming the bad ones:
+    not a number, not finite, below its minimum, not an integer, a count above MAX_COUNT."""
     for name, (value, minimum, integer) in values.items():
-        if integer and (isinstance(value, bool) or int(value) != value):
-            raise ValueError(f"{name} must be an integer, got {value!r}")
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise ValueError(f"params.{name} = {value!r}: expected a number")
+        if integer and int(value) != value:
+            raise ValueError(f"params.{name} must be an integer, got {value!r}")
         if not np.isfinite(value) or value < minimum:
-            raise ValueError(f"{name} must be at least {minimum}, got {value!r}")
+            raise ValueError(f"params.{name} must be at least {minimum}, got {value!r}")
+        if integer and value > MAX_COUNT:
+            raise ValueError(f"params.{name} = {value!r}: at most {MAX_COUNT}")
+        if not integer and abs(value) > 1e9:
+            raise ValueError(f"params.{name} = {value!r}: too large; at most 1e9")
 
 
 def _facade_boxes(face: tuple[int, float, float], centers, width: float, inner: float,
@@ -122,6 +133,7 @@ def sphere(radius: float = 1.0, segments: int = 32, rings: int = 16,
     """A UV sphere centered on the origin, poles on the y axis, smooth averaged normals:
     `segments` around, `rings` from pole to pole; 2 · segments · (rings - 1) triangles."""
     _check(radius=(radius, 1e-9, False), segments=(segments, 3, True), rings=(rings, 2, True))
+    check_size(2 * segments * (rings - 1), "sphere")
     theta = np.pi * np.arange(1, rings) / rings                       # polar angle of each ring
     phi = 2 * np.pi * np.arange(segments) / segments
     ring = np.stack([np.sin(theta)[:, None] * np.cos(phi), np.cos(theta)[:, None] +
@@ -148,6 +160,7 @@ def cylinder(radius: float = 0.5, height: float = 1.0, segments: int = 32,
     triangles."""
     _check(radius=(radius, 1e-9, False), height=(height, 1e-9, False),
            segments=(segments, 3, True))
+    check_size(4 * segments - 4, "cylinder")
     phi = 2 * np.pi * np.arange(segments) / segments
     radial = np.stack([np.cos(phi), np.zeros_like(phi), np.sin(phi)], axis=1)   # (S, 3)
     lo = radius * radial + [0, -height / 2, 0]

@@ -58,7 +58,10 @@ def _preset_scene(tmp_path):
 
 
 def test_preset_names_and_unknown_names():
-    assert preset_names() == THESIS == tuple(_raw()["materials"])
+    """The thesis' five first, as its file lists them, then the measured library's."""
+    assert preset_names()[:5] == THESIS == tuple(_raw()["materials"])
+    measured = preset_names()[5:]
+    assert measured and all(name.startswith("pbr_") for name in measured)
     assert preset_names("rigs") == ("thesis",) and preset_names("light_models") == ("thesis",)
     with pytest.raises(PresetError, match="'marble'.*masonry, concrete, aluminum, wood, steel"):
         material_preset("marble")

@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from model.budget import check_view
 from model.lighting import generic_key, lighting_key
 from model.render import prepare
 from model.scene import Scene, resolve_lighting
@@ -148,6 +149,7 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
     if not view_ids:
         raise FitError(f"{scene.path or 'scene'}: every view is held out (holdout = true); "
                        "at least one view must be fitted")
+    check_view(scene.width, scene.height, len(scene.mesh.triangles), "fit", len(view_ids))
     state = make_state(scene)
     held = frozenset(i for i, v in enumerate(scene.views) if v.holdout)
     params = select(state, list(free), list(tie), held)

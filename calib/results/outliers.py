@@ -68,4 +68,5 @@ def refit(result, outliers: Outliers, start=None, **solve_args):
                   **solve_args)
     return replace(again, steps=result.steps + again.steps,
                    compile_s=result.compile_s + again.compile_s,
-                   run_s=result.run_s + again.run_s, history=result.history + again.history)
+                   run_s=result.run_s + again.run_s, history=result.history + again.history,
+                   stages=result.stages + ["without the outliers"] + again.stages)

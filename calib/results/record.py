@@ -78,7 +78,7 @@ def report(fit) -> dict:
         "solver": {"name": sol.solver, "status": sol.status, "success": sol.success,
                    "steps": sol.steps, "loss": problem.loss, "reduced": problem.reduce,
                    "dtype": str(np.dtype(problem.dtype)), "cost_start": sol.start_cost,
-                   "cost": sol.cost},
+                   "cost": sol.cost, "stages": sol.stages},
         "seconds": {"compile": sol.compile_s, "run": sol.run_s},
         "parameters": parameter_table(fit),
         "unidentified": d.unidentified,

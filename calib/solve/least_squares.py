@@ -14,7 +14,7 @@ import itertools
 import threading
 import time
 import weakref
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import jax
 import jax.numpy as jnp
@@ -102,7 +102,8 @@ def jacobian(problem, values) -> np.ndarray:
 @dataclass
 class Solution:
     """values (n,) physical fitted values, in `problem.params` order; state: the fitted State;
-    history: the cost at every residual evaluation (when progress was asked for)."""
+    history: the cost at every residual evaluation (when progress was asked for); stages: what
+    each solver did (one, or LM then BFGS: see `solve`)."""
 
     problem: object
     values: np.ndarray
@@ -116,6 +117,7 @@ class Solution:
     start_cost: float
     solver: str
     history: list = field(default_factory=list)
+    stages: list = field(default_factory=list)
 
 
 RESULT_NAMES = ("successful", "max_steps_reached", "nonlinear_divergence", "singular",
@@ -177,14 +179,83 @@ def fit_program(static: tuple, u0: jax.Array, data, token: jax.Array) -> tuple:
     return u, code, sol.stats["num_steps"], cost(u), cost(u0)
 
 
+MAX_STEPS = ("max_steps_reached", "nonlinear_max_steps_reached")
+
+
 def solve(problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
-          atol: float = 1e-8, start=None, progress=None) -> Solution:
+          atol: float = 1e-8, start=None, progress=None, polish: bool = True) -> Solution:
     """Run the fit. `start`: physical start values (default: the scene's); `progress`: a
     callable receiving the cost at every residual evaluation (e.g. to update a progress bar).
+
+    polish: where the solver runs out of steps, L-BFGS-B goes on from where it stopped, in
+    the physical values with their bounds as they are. Where vertex colors clamp and a
+    highlight's size trades with its width, the cost has a long curved valley, and where an
+    optimum lies on a bound (a specular that would be brighter than 1) the reflection that
+    keeps values in range puts a kink there: LM creeps along the one and steps across the
+    other for thousands of steps; a quasi-Newton method that projects onto the bounds follows
+    both in tens. The Solution counts both solves; `stages` says what each did.
 
     The compiled solve is kept per static configuration and argument shapes: fitting other
     targets of the same scene (`Problem.with_targets`) compiles nothing (compile_s = 0); with
     a cache folder (calib.solve.programs) a later process neither traces nor compiles it."""
+    first = _solve(problem, solver, max_steps, rtol, atol, start, progress)
+    if not (polish and first.status in MAX_STEPS):
+        return first
+    more = _bounded(problem, first.values, max_steps, rtol, progress)
+    return replace(more, steps=first.steps + more.steps, compile_s=first.compile_s +
+                   more.compile_s, run_s=first.run_s + more.run_s, start_cost=first.start_cost,
+                   solver=solver, history=first.history + more.history,
+                   stages=first.stages + more.stages)
+
+
+def _cost_and_gradient(cfg: Config, values: jax.Array, data) -> tuple:
+    """(Σr², ∂Σr²/∂values) at physical `values` (the grouped JVP transposed)."""
+    return jax.value_and_grad(lambda v: jnp.sum(rows(cfg, v, data) ** 2))(values)
+
+
+def _bounded(problem, start, max_steps, rtol, progress) -> Solution:
+    """L-BFGS-B (scipy) on Σr² over the physical values within their bounds, from `start`;
+    bounded values are scaled to their ranges, so the method sees every value at one scale."""
+    from scipy.optimize import minimize
+
+    params, dtype = problem.params, problem.dtype
+    bounds = np.array(params.bounds(), np.float64)
+    finite = np.isfinite(bounds).all(axis=1)
+    lo = np.where(finite, bounds[:, 0], 0.0)
+    span = np.where(finite, bounds[:, 1] - bounds[:, 0], 1.0)
+    data, cfg = problem.data, config(problem)
+    t0 = time.perf_counter()
+    x = jnp.asarray(start, dtype)
+    program = compiled(_cost_and_gradient, cfg, x, data)
+    t1 = time.perf_counter()
+    history = []
+
+    def fun(z):
+        cost, grad = program(jnp.asarray(lo + span * z, dtype), data)
+        cost = float(cost)
+        history.append(cost)
+        if progress is not None:
+            progress(cost)
+        return cost, np.asarray(grad, np.float64) * span
+
+    z0 = np.clip((np.asarray(start, np.float64) - lo) / span,
+                 np.where(finite, 0.0, -np.inf), np.where(finite, 1.0, np.inf))
+    res = minimize(fun, z0, jac=True, method="L-BFGS-B",
+                   bounds=[(0.0, 1.0) if f else (None, None) for f in finite],
+                   options={"maxiter": max_steps, "ftol": rtol, "gtol": 1e-12})
+    t2 = time.perf_counter()
+    values = np.clip(lo + span * res.x, bounds[:, 0], bounds[:, 1])
+    status = "successful" if res.success else ("max_steps_reached" if res.nit >= max_steps
+                                               else "failed")
+    return Solution(problem, values, state_of(params, values, dtype), status, bool(res.success),
+                    int(res.nit), t1 - t0, t2 - t1, float(res.fun) + problem.const,
+                    history[0] + problem.const if history else float("nan"), "l-bfgs-b",
+                    history if progress is not None else [],
+                    [f"l-bfgs-b (bounds as they are): {status} after {int(res.nit)} steps"])
+
+
+def _solve(problem, solver, max_steps, rtol, atol, start, progress) -> Solution:
+    """One compiled solve with `solver` (see `solve`)."""
     if solver not in SOLVERS:
         raise SolveError(f"solver {solver!r}; valid: {', '.join(SOLVERS)}")
     if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
@@ -216,7 +287,8 @@ def solve(problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
     status = RESULT_NAMES[code] if code < len(RESULT_NAMES) else "failed"
     return Solution(problem, values, state_of(params, values, dtype), status, code == 0,
                     int(steps), t1 - t0, t2 - t1, float(cost) + problem.const,
-                    float(start_cost) + problem.const, solver, history)
+                    float(start_cost) + problem.const, solver, history,
+                    [f"{solver}: {status} after {int(steps)} steps"])
 
 
 def _state(groups: tuple, base: State, values: jax.Array) -> State:

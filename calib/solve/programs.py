@@ -46,6 +46,15 @@ def _fingerprint() -> str:
     return h.hexdigest()
 
 
+def use_cache(path) -> None:
+    """Keep compiled programs in folder `path` (XLA's compilation cache, and the lowered
+    programs in `<path>/calib-export`), so a later process neither traces nor compiles them.
+    Set it before the first compile: JAX reads XLA's cache folder once."""
+    jax.config.update("jax_compilation_cache_dir", str(path))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
+
+
 def folder() -> Path | None:
     """Where programs are kept across processes: `<jax cache>/calib-export`, or None."""
     cache_dir = jax.config.jax_compilation_cache_dir

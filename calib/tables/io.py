@@ -121,6 +121,22 @@ def _png_bit_depth(head: bytes) -> int | None:
     return head[24]
 
 
+def _header_size(path: Path, head: bytes) -> tuple[int, int] | None:
+    """(width, height) from the file's header, without decoding its pixels (a PNG's IHDR, or
+    what Pillow reads lazily); None where neither knows the format."""
+    if _png_bit_depth(head) is not None:
+        return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+    from PIL import Image as PILImage
+
+    try:
+        with PILImage.open(path) as img:
+            return img.size
+    except PILImage.DecompressionBombError:
+        raise
+    except Exception:  # noqa: BLE001  (not a format Pillow knows: imageio's plugins may)
+        return None
+
+
 def _read_png16(path: Path) -> np.ndarray:
     """A 16-bit PNG as (H, W, C) uint16: imageio's default PNG plugin (Pillow) would
     return 8 bits of it."""
@@ -145,6 +161,14 @@ def read_image(path, width: int, height: int, what: str = "target") -> Image:
         raise ValueError(f"{path}: cannot read the {what} image ({e.strerror})") from None
     if not head:
         raise ValueError(f"{path}: the {what} image file is empty")
+    try:
+        size = _header_size(path, head)
+    except PILImage.DecompressionBombError as e:
+        raise ValueError(f"{path}: the {what} image is too large to decode safely ({e}); the "
+                         f"viewport is {width}x{height}") from None
+    if size is not None and size != (width, height):
+        raise ValueError(f"{path}: {what} image is {size[0]}x{size[1]}; the scene's viewport "
+                         f"is {width}x{height}")
     try:
         img = _read_png16(path) if _png_bit_depth(head) == 16 else np.asarray(iio.imread(path))
     except PILImage.DecompressionBombError as e:

@@ -1,0 +1,165 @@
+"""The measured preset library: every material fitted to its physically based reference.
+
+    python experiments/preset_library.py [--folders ...] [--out docs/preset_library.json]
+
+Fits, as `calib fit` does (start scan, LM, outliers, diagnosis), each folder of
+examples/references (experiments/references.py renders them) under the thesis' own rig and
+tessellation, so that the presets serve the thesis' renderer: every material's ambient,
+diffuse, specular and shininess free, the exposure held at the reference's. The six material
+folders give the presets `pbr_<folder>` (model/presets_measured.toml, with provenance and
+per-value uncertainty, and examples/presets_measured.h, the C header of all of them); the
+thesis' structures (building, frame) are fitted too, to time the whole set. The time of the
+whole set is measured twice: with an empty compilation cache and with it warm.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+import tomli_w  # noqa: E402
+
+from calib import DEFAULT_FREE, fit  # noqa: E402
+from calib.results.errors import summary  # noqa: E402
+from calib.results.record import now, parameter_table  # noqa: E402
+from calib.solve import programs  # noqa: E402
+from calib.tables.cheader import to_c  # noqa: E402
+from calib.tables.numbers import f32_float  # noqa: E402
+from calib.tables.table import build_table  # noqa: E402
+from model import load_scene  # noqa: E402
+
+REFS = ROOT / "examples" / "references"
+PRESETS = ROOT / "model" / "presets_measured.toml"
+HEADER = ROOT / "examples" / "presets_measured.h"
+MATERIALS = ("masonry", "concrete", "aluminum_polished", "aluminum_brushed", "wood", "steel")
+STRUCTURES = ("building", "frame")
+COMMAND = "python experiments/preset_library.py"
+
+
+def fit_folder(name: str) -> dict:
+    """One reference folder fitted as `calib fit` fits it; its result as plain data."""
+    t0 = time.perf_counter()
+    result = fit(load_scene(REFS / name / "scene.toml"), DEFAULT_FREE)
+    wall = time.perf_counter() - t0
+    d = result.diagnosis
+    return {"folder": name, "wall_s": wall, "status": result.solution.status,
+            "steps": result.solution.steps, "compile_s": result.solution.compile_s,
+            "run_s": result.solution.run_s, "parameters": parameter_table(result),
+            "flat_profile": d.flat, "fit_errors": summary(d.views),
+            "holdout_errors": summary(list(result.holdout.values())),
+            "values": {m: _material(result, m) for m in result.scene.lighting.materials}}
+
+
+def _material(result, name: str) -> dict:
+    """The fitted material `name` as scene-file values (all components, float32)."""
+    m = result.state.lighting.materials[name]
+    return {f: [f32_float(x) for x in np.asarray(getattr(m, f)).reshape(-1)]
+            for f in ("ambient", "diffuse", "specular", "emission")} | {
+        "shininess": f32_float(np.asarray(m.shininess))}
+
+
+def run_all(folders) -> tuple[list, float]:
+    """Every folder fitted, the programs this process holds dropped first (a second run gets
+    them from the cache folder, as a later process would); (results, wall seconds)."""
+    programs.forget()
+    t0 = time.perf_counter()
+    out = []
+    for name in folders:
+        out.append(fit_folder(name))
+        r = out[-1]
+        print(f"  {name:18s} {r['wall_s']:5.1f} s  {r['status']}, {r['steps']} steps  ΔE00 fit "
+              f"{r['fit_errors']['delta_e_mean']:.2f}, held out "
+              f"{r['holdout_errors']['delta_e_mean']:.2f}", flush=True)
+    return out, time.perf_counter() - t0
+
+
+def preset_entry(result: dict, index: dict) -> dict:
+    """The preset table of a material folder: values, provenance, uncertainty."""
+    folder = result["folder"]
+    material = next(iter(result["values"]))
+    values = result["values"][material]
+    reference = index["folders"][folder]["materials"][material]
+    uncertainty = {}
+    for label, e in result["parameters"].items():
+        field = label.rsplit(".", 1)[1]
+        uncertainty[field] = {k: [float("nan") if x is None else x for x in e[k]]
+                              for k in ("stderr", "ci_low", "ci_high")}
+        uncertainty[field]["identified"] = e["identified"]
+    provenance = {
+        "reference": f"examples/references/{folder}",
+        "bsdf": {k: v for k, v in reference.items() if k not in ("sources",)},
+        "sources": reference.get("sources", []),
+        "fitted_to": "the thesis rig and light model, the thesis tessellation (sphere 24x12, "
+                     "box, cylinder 24), Gouraud shading, 4 views; exposure held at the "
+                     f"reference's ({index['folders'][folder]['exposure']})",
+        "delta_e_fit_views": round(result["fit_errors"]["delta_e_mean"], 3),
+        "delta_e_held_out_views": round(result["holdout_errors"]["delta_e_mean"], 3),
+        "not_identified": result["flat_profile"],
+        "command": COMMAND, "date": now()}
+    return {**values, "provenance": provenance, "uncertainty": uncertainty}
+
+
+def write_library(results: list, index: dict) -> None:
+    """model/presets_measured.toml and examples/presets_measured.h from the material fits."""
+    library = {f"pbr_{r['folder']}": preset_entry(r, index) for r in results
+               if r["folder"] in MATERIALS and r["status"] == "successful"}
+    missing = [r["folder"] for r in results if r["folder"] in MATERIALS and r not in
+               [x for x in results if x["status"] == "successful"]]
+    if missing:
+        print(f"  no preset for {missing}: their fits did not converge", flush=True)
+    text = ("# Material presets fitted to physically based references (examples/references)\n"
+            f"# by `{COMMAND}`: regenerate, do not edit. Each has its provenance\n"
+            "# and the per-value uncertainty of its fit; docs/references.md explains them.\n")
+    PRESETS.write_text(text + tomli_w.dumps({"materials": library}))
+    import model.presets  # noqa: PLC0415  (the library just written is read afresh)
+
+    model.presets._table.cache_clear()
+    with tempfile.TemporaryDirectory() as tmp:
+        scene = Path(tmp) / "library.toml"
+        scene.write_text(tomli_w.dumps({
+            "light_model": {"preset": "thesis"}, "rig": {"preset": "thesis"},
+            "materials": {name: {"preset": name} for name in library},
+            "objects": [{"mesh": "box", "material": next(iter(library))}]}))
+        table = build_table(scene)
+        table["source"]["scene"] = "the measured presets (model/presets_measured.toml)"
+        HEADER.write_text(to_c(table, "CALIB_PRESETS_MEASURED_H"))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--folders", nargs="+", default=list(MATERIALS + STRUCTURES))
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "preset_library.json")
+    a = ap.parse_args(argv)
+    index = json.loads((REFS / "references.json").read_text())
+    load0 = os.getloadavg()
+    with tempfile.TemporaryDirectory() as cache:
+        programs.use_cache(cache)
+        print("cold (empty compilation cache):", flush=True)
+        results, cold = run_all(a.folders)
+        print(f"  all {len(a.folders)} folders: {cold:.1f} s", flush=True)
+        print("warm (the programs from that cache, as a second process gets them):", flush=True)
+        _, warm = run_all(a.folders)
+        print(f"  all {len(a.folders)} folders: {warm:.1f} s", flush=True)
+    write_library(results, index)
+    from bench_render import machine_facts  # noqa: PLC0415
+
+    a.out.write_text(json.dumps({
+        "command": COMMAND + " " + " ".join(argv or sys.argv[1:]), "date": now(),
+        "machine": {**machine_facts(), "loadavg_start": load0, "loadavg_end": os.getloadavg()},
+        "seconds": {"cold": cold, "warm": warm}, "folders": results}, indent=1) + "\n")
+    print(f"wrote {PRESETS.relative_to(ROOT)}, {HEADER.relative_to(ROOT)} and {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(ROOT / "experiments"))
+    sys.exit(main())

@@ -1,0 +1,208 @@
+"""How close fixed-function OpenGL gets to each physically based reference, and what the
+thesis' hand-picked constants left on the table.
+
+    python experiments/reference_study.py [--materials ...] [--subdivide 4] [--out docs/references.json]
+    python experiments/reference_study.py --tables        # the docs' tables from --out
+
+Per material folder of examples/references (4 fitting views, 2 held out), five fits, each as
+`calib fit` runs it:
+
+- thesis     the thesis' constants as its renderer has them, only the exposure fitted (one
+             gain for every view): what trial and error gave;
+- preset     ambient, diffuse, specular, shininess fitted, the thesis' rig and tessellation
+             (the library's presets, experiments/preset_library.py);
+- subdivided the same on every object subdivided (`subdivide = k`): more vertices to light;
+- inverse    the same with the rig's `falloff = "inverse_square"` (as physical light falls off);
+- phong      the same lit per fragment (`shade_model = "phong"`): what a Blinn–Phong preset
+             reaches at best, with no vertex density in the way (the ceiling).
+
+Then the tessellation study: the preset fitted at subdivision k = 1, 2, 3, 4, 6, its error
+against the lit vertices and the fit's time. Errors are CIEDE2000 (mean, 95th percentile) and
+RMSE of the 8-bit frame against the reference's display values, over the counted pixels.
+Figures: docs/figures/references_<material>.png (reference | thesis' constants | fitted
+preset | residual, a held-out view) and docs/figures/tessellation.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+import tomli_w  # noqa: E402
+
+from calib import DEFAULT_FREE, fit  # noqa: E402
+from calib.results.errors import summary  # noqa: E402
+from calib.results.record import now  # noqa: E402
+from model import loads_scene, to_uint8  # noqa: E402
+
+REFS = ROOT / "examples" / "references"
+FIGURES = ROOT / "docs" / "figures"
+MATERIALS = ("masonry", "concrete", "aluminum_polished", "aluminum_brushed", "wood", "steel")
+CONFIGS = ("thesis", "preset", "subdivided", "inverse", "phong")
+LEVELS = (1, 2, 3, 4, 6)
+EXPOSURE = ["views[*].exposure"]
+
+
+def variant(doc: dict, config: str, k: int) -> tuple[dict, list, list]:
+    """(scene document, free patterns, tie patterns) of one configuration."""
+    doc = copy.deepcopy(doc)
+    if config == "thesis":
+        return doc, EXPOSURE, EXPOSURE
+    if config == "subdivided" and k > 1:
+        for obj in doc["objects"]:
+            obj["subdivide"] = k
+    if config == "inverse":
+        doc["rig"]["falloff"] = "inverse_square"
+    if config == "phong":
+        doc.setdefault("render", {})["shade_model"] = "phong"
+    return doc, list(DEFAULT_FREE), []
+
+
+def run(folder: str, config: str, k: int = 1) -> tuple[dict, object]:
+    """One fit of `folder` in `config`; (its figures, the calib.fit.Fit)."""
+    path = REFS / folder / "scene.toml"
+    doc, free, tie = variant(tomllib.loads(path.read_text()), config, k)
+    scene = loads_scene(tomli_w.dumps(doc), path.parent, str(path))
+    t0 = time.perf_counter()
+    result = fit(scene, free, tie)
+    wall = time.perf_counter() - t0
+    material = next(iter(scene.lighting.materials))
+    m = result.state.lighting.materials[material]
+    lit = sum(len(v.geometry.eye_positions) for v in result.problem.views)
+    row = {"folder": folder, "config": config, "subdivide": k, "wall_s": wall,
+           "compile_s": result.solution.compile_s, "status": result.solution.status,
+           "steps": result.solution.steps, "triangles": int(len(scene.mesh.triangles)),
+           "lit_vertices": lit, "fit": summary(result.diagnosis.views),
+           "holdout": summary(list(result.holdout.values())),
+           "shininess": float(np.asarray(m.shininess)),
+           "exposure": float(np.asarray(result.state.views[0].exposure)),
+           "values": {f: np.asarray(getattr(m, f)).tolist()[:3]
+                      for f in ("ambient", "diffuse", "specular")},
+           "not_identified": result.diagnosis.flat}
+    row["shininess_binds"] = row["shininess"] >= 127.9 and config != "thesis"
+    print(f"  {folder:18s} {config:10s} k={k}  ΔE00 fit {row['fit']['delta_e_mean']:5.2f} "
+          f"held out {row['holdout']['delta_e_mean']:5.2f} (p95 {row['holdout']['delta_e_p95']:5.2f})"
+          f"  shininess {row['shininess']:6.1f}  {wall:5.1f} s", flush=True)
+    return row, result
+
+
+def figure(folder: str, fits: dict, path: Path) -> None:
+    """Reference | thesis' constants | fitted preset | ΔE00 of the preset, one held-out view."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from calib.results.errors import delta_e
+    from calib.problem.targets import load_target
+
+    preset = fits["preset"]
+    view = min(preset.holdout)
+    target = load_target(preset.scene, view)
+    shown = target.display(float(np.asarray(preset.state.views[view].exposure)))
+    drawn = {c: to_uint8(fits[c].holdout_images[view]) / 255.0 for c in ("thesis", "preset")}
+    de = np.full(target.counted.shape, np.nan)
+    de[target.counted] = delta_e(drawn["preset"][target.counted], shown[target.counted])
+    fig, axes = plt.subplots(1, 4, figsize=(12, 3.3))
+    panels = (("reference (Mitsuba)", shown), ("thesis' constants", drawn["thesis"]),
+              ("fitted preset", drawn["preset"]))
+    for ax, (title, img) in zip(axes, panels):
+        ax.imshow(np.clip(img, 0, 1))
+        ax.set_title(title, fontsize=9)
+    im = axes[3].imshow(de, cmap="magma", vmin=0, vmax=max(10.0, float(np.nanpercentile(de, 99))))
+    axes[3].set_title("ΔE00, fitted preset", fontsize=9)
+    fig.colorbar(im, ax=axes[3], fraction=0.046)
+    for ax in axes:
+        ax.axis("off")
+    fig.suptitle(f"{folder}, held-out view {view}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def tessellation_figure(rows: list, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    for folder in dict.fromkeys(r["folder"] for r in rows):
+        mine = [r for r in rows if r["folder"] == folder]
+        v = [r["lit_vertices"] for r in mine]
+        axes[0].plot(v, [r["holdout"]["delta_e_mean"] for r in mine], "o-", label=folder)
+        axes[1].plot(v, [r["wall_s"] for r in mine], "o-", label=folder)
+    axes[0].set(xscale="log", xlabel="lit vertices (4 fitting views)",
+                ylabel="held-out ΔE00, mean", title="error against vertex count")
+    axes[1].set(xscale="log", yscale="log", xlabel="lit vertices (4 fitting views)",
+                ylabel="fit wall seconds (calib.fit)", title="fit time against vertex count")
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def tables(result: dict) -> str:
+    """The docs' tables: per material and configuration, then the tessellation study."""
+    out = ["| material | fit | ΔE00 mean (fit views) | p95 | RMSE /255 | ΔE00 mean (held out) "
+           "| p95 | RMSE /255 | shininess |", "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in result["rows"]:
+        f, h = r["fit"], r["holdout"]
+        shin = f"{r['shininess']:.1f}" + (" (binds)" if r["shininess_binds"] else "")
+        name = r["config"] + (f" (k = {r['subdivide']})" if r["config"] == "subdivided" else "")
+        out.append(f"| {r['folder']} | {name} | {f['delta_e_mean']:.2f} | {f['delta_e_p95']:.2f} "
+                   f"| {f['rmse_255']:.1f} | {h['delta_e_mean']:.2f} | {h['delta_e_p95']:.2f} | "
+                   f"{h['rmse_255']:.1f} | {shin} |")
+    out += ["", "| material | k | triangles | lit vertices | held-out ΔE00 | fit s |",
+            "|---|---:|---:|---:|---:|---:|"]
+    for r in result["tessellation"]:
+        out.append(f"| {r['folder']} | {r['subdivide']} | {r['triangles']} | {r['lit_vertices']} "
+                   f"| {r['holdout']['delta_e_mean']:.2f} | {r['wall_s']:.1f} |")
+    return "\n".join(out)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--materials", nargs="+", default=list(MATERIALS))
+    ap.add_argument("--subdivide", type=int, default=4, help="k of the 'subdivided' fit")
+    ap.add_argument("--levels", type=int, nargs="*", default=list(LEVELS))
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "references.json")
+    ap.add_argument("--tables", action="store_true", help="print the tables of --out")
+    a = ap.parse_args(argv)
+    if a.tables:
+        print(tables(json.loads(a.out.read_text())))
+        return 0
+    t0 = time.perf_counter()
+    rows, tess = [], []
+    FIGURES.mkdir(parents=True, exist_ok=True)
+    for folder in a.materials:
+        fits = {}
+        for config in CONFIGS:
+            row, fits[config] = run(folder, config, a.subdivide if config == "subdivided" else 1)
+            rows.append(row)
+        figure(folder, fits, FIGURES / f"references_{folder}.png")
+        tess += [r for r in rows if r["folder"] == folder and r["config"] == "preset"]
+        tess += [run(folder, "subdivided", k)[0] for k in a.levels if k > 1]
+    tessellation_figure(tess, FIGURES / "tessellation.png")
+    result = {"command": "python experiments/reference_study.py " + " ".join(argv or sys.argv[1:]),
+              "date": now(), "total_s": time.perf_counter() - t0, "rows": rows,
+              "tessellation": sorted(tess, key=lambda r: (r["folder"], r["subdivide"]))}
+    a.out.write_text(json.dumps(result, indent=1) + "\n")
+    print(tables(result))
+    print(f"wrote {a.out} and the figures in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
