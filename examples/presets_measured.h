@@ -1,6 +1,6 @@
 /*
  * CALIB_PRESETS_MEASURED_H: OpenGL 1.x lighting constants exported by calib 0.2.0
- * from the measured presets (model/presets_measured.toml) (view 0, sha256 f372fd78d67e8141d4b152d8ecaa69fdf4c1e9fe550d6f306cdd908948aca183) on 2026-12-16T14:49:09Z.
+ * from the measured presets (model/presets_measured.toml) (view 0, sha256 cedb9f5be713ca3f334d940cd2cd27ce9f7209d2d50dcc1b8b7a45978ec395e8) on 2026-12-16T15:16:03Z.
  *
  * calib_apply_material(face, CALIB_<NAME>) replaces the thesis' switch (seed, section
  * 3.3.3): it sets GL_AMBIENT, GL_DIFFUSE, GL_SPECULAR, GL_EMISSION and GL_SHININESS.
@@ -22,6 +22,7 @@
  *   pbr_masonry -> CALIB_PBR_MASONRY, PBR_MASONRY_*
  *   pbr_concrete -> CALIB_PBR_CONCRETE, PBR_CONCRETE_*
  *   pbr_aluminum_polished -> CALIB_PBR_ALUMINUM_POLISHED, PBR_ALUMINUM_POLISHED_*
+ *   pbr_aluminum_brushed -> CALIB_PBR_ALUMINUM_BRUSHED, PBR_ALUMINUM_BRUSHED_*
  *   pbr_wood -> CALIB_PBR_WOOD, PBR_WOOD_*
  *   pbr_steel -> CALIB_PBR_STEEL, PBR_STEEL_*
  */
@@ -52,16 +53,21 @@ static const GLfloat PBR_ALUMINUM_POLISHED_DIFFUSE[4] = { 0.057790443f, 0.047618
 static const GLfloat PBR_ALUMINUM_POLISHED_SPECULAR[4] = { 1.0f, 0.9999995f, 1.0f, 1.0f };
 static const GLfloat PBR_ALUMINUM_POLISHED_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
 static const GLfloat PBR_ALUMINUM_POLISHED_SHININESS = 39.900078f;
+static const GLfloat PBR_ALUMINUM_BRUSHED_AMBIENT[4] = { 0.9137624f, 0.90960115f, 0.91078025f, 1.0f };
+static const GLfloat PBR_ALUMINUM_BRUSHED_DIFFUSE[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
+static const GLfloat PBR_ALUMINUM_BRUSHED_SPECULAR[4] = { 1.0f, 1.0f, 1.0f, 1.0f };
+static const GLfloat PBR_ALUMINUM_BRUSHED_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
+static const GLfloat PBR_ALUMINUM_BRUSHED_SHININESS = 5.8286757f;
 static const GLfloat PBR_WOOD_AMBIENT[4] = { 0.6825525f, 0.6296872f, 0.489309f, 1.0f };
 static const GLfloat PBR_WOOD_DIFFUSE[4] = { 0.13708983f, 0.0f, 0.0f, 1.0f };
 static const GLfloat PBR_WOOD_SPECULAR[4] = { 0.6295864f, 0.81662655f, 0.5914092f, 1.0f };
 static const GLfloat PBR_WOOD_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
 static const GLfloat PBR_WOOD_SHININESS = 25.398417f;
-static const GLfloat PBR_STEEL_AMBIENT[4] = { 0.79136515f, 0.7777457f, 0.7483424f, 1.0f };
-static const GLfloat PBR_STEEL_DIFFUSE[4] = { 0.054675456f, 0.03730923f, 0.0101700025f, 1.0f };
-static const GLfloat PBR_STEEL_SPECULAR[4] = { 0.9999939f, 0.9999998f, 0.99999976f, 1.0f };
+static const GLfloat PBR_STEEL_AMBIENT[4] = { 0.80889785f, 0.7946937f, 0.7503272f, 1.0f };
+static const GLfloat PBR_STEEL_DIFFUSE[4] = { 0.01875956f, 0.002257087f, 0.0f, 1.0f };
+static const GLfloat PBR_STEEL_SPECULAR[4] = { 1.0f, 1.0f, 1.0f, 1.0f };
 static const GLfloat PBR_STEEL_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
-static const GLfloat PBR_STEEL_SHININESS = 11.08112f;
+static const GLfloat PBR_STEEL_SHININESS = 9.967267f;
 
 /* Light model and lights. */
 static const GLfloat CALIB_LIGHT_MODEL_AMBIENT[4] = { 0.3f, 0.3f, 0.3f, 1.0f };
@@ -120,6 +126,7 @@ enum calib_material {
     CALIB_PBR_MASONRY,
     CALIB_PBR_CONCRETE,
     CALIB_PBR_ALUMINUM_POLISHED,
+    CALIB_PBR_ALUMINUM_BRUSHED,
     CALIB_PBR_WOOD,
     CALIB_PBR_STEEL
 };
@@ -147,6 +154,13 @@ static CALIB_MAYBE_UNUSED void calib_apply_material(GLenum face, enum calib_mate
         glMaterialfv(face, GL_SPECULAR, PBR_ALUMINUM_POLISHED_SPECULAR);
         glMaterialfv(face, GL_EMISSION, PBR_ALUMINUM_POLISHED_EMISSION);
         glMaterialf(face, GL_SHININESS, PBR_ALUMINUM_POLISHED_SHININESS);
+        break;
+    case CALIB_PBR_ALUMINUM_BRUSHED:
+        glMaterialfv(face, GL_AMBIENT, PBR_ALUMINUM_BRUSHED_AMBIENT);
+        glMaterialfv(face, GL_DIFFUSE, PBR_ALUMINUM_BRUSHED_DIFFUSE);
+        glMaterialfv(face, GL_SPECULAR, PBR_ALUMINUM_BRUSHED_SPECULAR);
+        glMaterialfv(face, GL_EMISSION, PBR_ALUMINUM_BRUSHED_EMISSION);
+        glMaterialf(face, GL_SHININESS, PBR_ALUMINUM_BRUSHED_SHININESS);
         break;
     case CALIB_PBR_WOOD:
         glMaterialfv(face, GL_AMBIENT, PBR_WOOD_AMBIENT);

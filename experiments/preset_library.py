@@ -33,6 +33,7 @@ from calib.results.errors import summary  # noqa: E402
 from calib.results.record import now, parameter_table  # noqa: E402
 from calib.solve import programs  # noqa: E402
 from calib.tables.cheader import to_c  # noqa: E402
+from calib.tables.export import toml_text  # noqa: E402
 from calib.tables.numbers import f32_float  # noqa: E402
 from calib.tables.table import build_table  # noqa: E402
 from model import load_scene  # noqa: E402
@@ -119,7 +120,7 @@ def write_library(results: list, index: dict) -> None:
     text = ("# Material presets fitted to physically based references (examples/references)\n"
             f"# by `{COMMAND}`: regenerate, do not edit. Each has its provenance\n"
             "# and the per-value uncertainty of its fit; docs/references.md explains them.\n")
-    PRESETS.write_text(text + tomli_w.dumps({"materials": library}))
+    PRESETS.write_text(text + toml_text({"materials": library}))
     import model.presets  # noqa: PLC0415  (the library just written is read afresh)
 
     model.presets._table.cache_clear()

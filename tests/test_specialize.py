@@ -142,7 +142,7 @@ def test_only_a_change_of_the_key_compiles_again(tmp_path):
 
 def test_fits_with_other_targets_or_other_values_outside_the_key_reuse_the_compiled_solve(tmp_path):
     free = ["materials.*.diffuse"]
-    solve_ = functools.partial(solve, solver="bfgs", max_steps=5)
+    solve_ = functools.partial(solve, solver="bfgs", max_steps=5, polish=False)  # one program
     problem = setup(_scene(MIXED, tmp_path), free, targets=[render(_scene(MIXED, tmp_path),
                                                                     dtype=jnp.float64)])
     solve_(problem)

@@ -17,9 +17,9 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
-import tomli_w
 
 from .. import __version__
+from ..tables.export import toml_text
 from ..tables.io import atomic_write
 from ..tables.numbers import f32_float
 from ..tables.presets import TableError
@@ -146,7 +146,7 @@ def fitted_scene_text(fit, out_path) -> str:
                                      "ci_low": nan(e["ci_low"]), "ci_high": nan(e["ci_high"]),
                                      "identified": e["identified"]}
                                  for e in rep["parameters"].values() for p in e["paths"]}}
-    return tomli_w.dumps(doc)
+    return toml_text(doc)
 
 
 def read_fit(path) -> dict | None:

@@ -168,13 +168,17 @@ def _plain(obj):
 _NUMBER_ARRAY = re.compile(r"\[\n((?:[ ]+(?:[-+0-9.eE]+|true|false),\n)+)[ ]*\]")
 
 
+def toml_text(doc: dict) -> str:
+    """`doc` as TOML (tomli_w), arrays of numbers or booleans on one line
+    (`diffuse = [0.6, 0.15, 0.1, 1.0]`)."""
+    return _NUMBER_ARRAY.sub(lambda m: "[" + ", ".join(
+        item.strip().rstrip(",") for item in m.group(1).splitlines()) + "]",
+        tomli_w.dumps(_plain(doc)))
+
+
 def to_toml(table: dict) -> str:
-    """The document as TOML (tomli_w), with a comment line saying what it is; arrays of numbers
-    or booleans on one line (`diffuse = [0.6, 0.15, 0.1, 1.0]`)."""
-    text = tomli_w.dumps(_plain(table))
-    text = _NUMBER_ARRAY.sub(lambda m: "[" + ", ".join(
-        item.strip().rstrip(",") for item in m.group(1).splitlines()) + "]", text)
-    return f"# calib parameter table, schema {SCHEMA}\n" + text
+    """The document as TOML, with a comment line saying what it is (`toml_text`)."""
+    return f"# calib parameter table, schema {SCHEMA}\n" + toml_text(table)
 
 
 def to_json(table: dict) -> str:

@@ -1,0 +1,56 @@
+"""A physically based reference fitted end to end (examples/references/masonry: Mitsuba's
+render of a brick-textured rough dielectric, 16-bit linear targets, 4 fitting and 2 held-out
+views, silhouettes eroded, occluded environment masked).
+
+The fitted preset must beat the thesis' hand-picked constants on the views it never saw (even
+with the thesis' exposure fitted, to be fair to them), and reproduce the committed library's
+preset (model/presets_measured.toml) within its intervals.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from calib import DEFAULT_FREE, fit
+from model import load_scene
+from model.presets import preset_entry
+
+SCENE = Path(__file__).resolve().parents[1] / "examples" / "references" / "masonry" / "scene.toml"
+EXPOSURE = ["views[*].exposure"]
+
+
+@pytest.fixture(scope="module")
+def fits():
+    scene = load_scene(SCENE)
+    return {"preset": fit(scene, DEFAULT_FREE),
+            "thesis": fit(scene, EXPOSURE, EXPOSURE)}
+
+
+def test_the_fitted_preset_beats_the_thesis_constants_on_held_out_views(fits):
+    preset, thesis = fits["preset"], fits["thesis"]
+    assert preset.success and thesis.success
+    assert sorted(preset.holdout) == sorted(thesis.holdout) == [4, 5]
+    for view in (4, 5):
+        ours, theirs = preset.holdout[view], thesis.holdout[view]
+        assert ours["delta_e_mean"] < theirs["delta_e_mean"], (view, ours, theirs)
+        assert ours["rmse_255"] < theirs["rmse_255"], (view, ours, theirs)
+    # one exposure for every view, fitted for the thesis' constants; the preset keeps the
+    # reference's own (its display values are the radiance at exposure 1: the stored scale)
+    exposures = {float(v.exposure) for v in thesis.state.views}
+    assert len(exposures) == 1 and exposures != {1.0}
+    assert {float(v.exposure) for v in preset.state.views} == {1.0}
+
+
+def test_the_fit_reproduces_the_committed_preset(fits):
+    """The library's pbr_masonry was fitted by this same pipeline: the values agree within
+    the larger of a tenth of their committed 95% interval and 2e-3."""
+    entry = preset_entry("materials", "pbr_masonry")
+    state = fits["preset"].state.lighting.materials["masonry"]
+    for field in ("ambient", "diffuse", "specular", "shininess"):
+        got = np.atleast_1d(np.asarray(getattr(state, field), np.float64))[:3]
+        want = np.atleast_1d(np.asarray(entry[field], np.float64))[:3]
+        u = entry["uncertainty"][field]
+        width = np.nan_to_num(np.asarray(u["ci_high"], float) - np.asarray(u["ci_low"], float))
+        tol = np.maximum(0.1 * width, 2e-3 * np.maximum(1.0, np.abs(want)))
+        assert np.all(np.abs(got - want) <= tol), (field, got, want, tol)
