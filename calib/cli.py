@@ -23,10 +23,12 @@ from pathlib import Path
 
 def _jax_cache() -> None:
     """Compiled programs kept in $CALIB_CACHE (default ~/.cache/calib/jax), so a second
-    `calib fit` neither traces nor compiles."""
+    `calib fit` neither traces nor compiles; CALIB_CACHE=off keeps them in the process only."""
     from .solve.programs import use_cache
 
-    use_cache(os.environ.get("CALIB_CACHE", str(Path.home() / ".cache" / "calib" / "jax")))
+    folder = os.environ.get("CALIB_CACHE") or str(Path.home() / ".cache" / "calib" / "jax")
+    if folder.lower() != "off":
+        use_cache(folder)
 
 
 class UsageError(ValueError):
@@ -285,7 +287,10 @@ def expected_errors() -> tuple:
 
 
 def main(argv=None) -> int:
-    args = parser().parse_args(argv)
+    try:
+        args = parser().parse_args(argv)
+    except SystemExit as e:          # a usage error (one line, already printed) or --help
+        return e.code if isinstance(e.code, int) else 2
     debug = args.debug or os.environ.get("CALIB_DEBUG", "") not in ("", "0")
     where = f"calib {args.command}"
     try:

@@ -37,16 +37,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "experiments"))
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 from robustness import HIGHLIGHT, make_problem
 
 import model  # noqa: F401
-from calib.diagnose import diagnose
-from calib.fit import jacobian, solve
-from calib.residual import view_lighting
-from model.render import image
+from calib import diagnose, solve
+from calib.results import fitted_images
+from calib.solve import jacobian
 
 Q2 = (1 / 255) ** 2 / 12          # variance of uniform rounding to 8 bits
 SIGMAS = (1, 2, 5, 10)            # Gaussian σ in 1/255
@@ -88,10 +86,11 @@ def study(name: str, trials: int, seed: int = 0) -> dict:
     doc, free = CASES[name]
     t0 = time.perf_counter()
     problem, nominal = make_problem(doc, free)
-    params, view = problem.params, problem.views[0]
+    params = problem.params
     labels, bounds = params.labels(), params.bounds()
-    render_truth = jax.jit(lambda v: image(view.geometry, view_lighting(view, params.state(v)),
-                                           view.key, jnp.float64))
+
+    def render_truth(values):   # float64, the fitted view
+        return fitted_images(problem, params.state(jnp.asarray(values)))[0]
     rng = np.random.default_rng(seed)
     lv = levels()
     err = np.zeros((len(lv), trials, len(labels)))
@@ -100,7 +99,7 @@ def study(name: str, trials: int, seed: int = 0) -> dict:
     fails = np.zeros(len(lv), int)
     for t in range(trials):
         truth = perturbed(nominal, labels, bounds, rng)
-        clean = np.asarray(render_truth(jnp.asarray(truth)))
+        clean = render_truth(truth)
         J = jacobian(problem, truth)
         inv_diag = np.diag(np.linalg.inv(J.T @ J))
         noise = rng.standard_normal(clean.shape)

@@ -1,6 +1,7 @@
 """The measured preset library: every material fitted to its physically based reference.
 
     python experiments/preset_library.py [--folders ...] [--out docs/preset_library.json]
+    python experiments/preset_library.py --tables docs/preset_library.json
 
 Fits, as `calib fit` does (start scan, LM, outliers, diagnosis), each folder of
 examples/references (experiments/references.py renders them) under the thesis' own rig and
@@ -135,11 +136,30 @@ def write_library(results: list, index: dict) -> None:
         HEADER.write_text(to_c(table, "CALIB_PRESETS_MEASURED_H"))
 
 
+def markdown(res: dict) -> str:
+    """The table of docs/benchmarks.md: per folder (cold cache) and the whole set."""
+    out = ["| folder | status | steps | compile (s) | solve (s) | whole fit (s) | ΔE00 fit | "
+           "ΔE00 held out |", "|---|---|---:|---:|---:|---:|---:|---:|"]
+    for r in res["folders"]:
+        out.append(f"| {r['folder']} | {r['status']} | {r['steps']} | {r['compile_s']:.1f} | "
+                   f"{r['run_s']:.2f} | {r['wall_s']:.1f} | {r['fit_errors']['delta_e_mean']:.2f} "
+                   f"| {r['holdout_errors']['delta_e_mean']:.2f} |")
+    s = res["seconds"]
+    out.append(f"| **all {len(res['folders'])}** | | | | | **{s['cold']:.1f}** cold, "
+               f"**{s['warm']:.1f}** warm | | |")
+    return "\n".join(out)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--folders", nargs="+", default=list(MATERIALS + STRUCTURES))
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "preset_library.json")
+    ap.add_argument("--tables", type=Path, metavar="JSON",
+                    help="only print the Markdown table of a JSON this script wrote")
     a = ap.parse_args(argv)
+    if a.tables:
+        print(markdown(json.loads(a.tables.read_text())))
+        return 0
     index = json.loads((REFS / "references.json").read_text())
     load0 = os.getloadavg()
     with tempfile.TemporaryDirectory() as cache:
@@ -157,6 +177,7 @@ def main(argv=None) -> int:
         "command": COMMAND + " " + " ".join(argv or sys.argv[1:]), "date": now(),
         "machine": {**machine_facts(), "loadavg_start": load0, "loadavg_end": os.getloadavg()},
         "seconds": {"cold": cold, "warm": warm}, "folders": results}, indent=1) + "\n")
+    print(markdown(json.loads(a.out.read_text())))
     print(f"wrote {PRESETS.relative_to(ROOT)}, {HEADER.relative_to(ROOT)} and {a.out}")
     return 0
 

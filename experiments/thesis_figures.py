@@ -44,13 +44,9 @@ import tomli_w
 from robustness import ALL
 
 import model  # noqa: F401
-from calib.diagnose import diagnose
-from calib.fit import setup, solve
-from calib.init import initial_values
-from calib.params import Params, make_state
-from model import image, loads_scene, prepare, thesis_attenuation, to_uint8
-from model.state import Lighting
-from tests.test_fit import defaults
+from calib import Params, fit, make_state
+from examples.scenes import at_defaults
+from model import Lighting, image, loads_scene, prepare, thesis_attenuation, to_uint8
 
 M5 = ("masonry", "concrete", "aluminum", "wood", "steel")
 SCALES = (0.5, 1.0, 2.0, 4.0)
@@ -150,18 +146,17 @@ def fit_thesis(draw, size) -> dict:
     truth = training_scene(size)
     targets = [draw(truth, i) / 255.0 for i in range(len(truth.views))]
     t0 = time.perf_counter()
-    problem = setup(defaults(truth, ("ambient", "diffuse", "specular", "shininess")), ALL,
-                    targets=targets)
-    start = initial_values(problem)
-    result = solve(problem, start=start)
-    diag = diagnose(result)
-    true = Params(make_state(truth), problem.params.groups).start_values()
+    result = fit(at_defaults(truth, ("ambient", "diffuse", "specular", "shininess")), ALL,
+                 targets=targets, outliers=False)
+    diag = result.diagnosis
+    true = Params(make_state(truth), result.problem.params.groups).start_values()
     rows = [{"parameter": label, "thesis": float(t), "fitted": float(v),
              "stderr": None if not np.isfinite(s) else float(s), "identified": bool(ok)}
             for label, t, v, s, ok in zip(diag.labels, true, result.values, diag.stderr,
                                           diag.identified)]
+    sol = result.solution
     return {"materials": dict(result.state.lighting.materials), "rows": rows,
-            "status": result.status, "steps": result.steps, "seconds": time.perf_counter() - t0,
+            "status": sol.status, "steps": sol.steps, "seconds": time.perf_counter() - t0,
             "training_rmse_255": [v["rmse_255"] for v in diag.views],
             "saturated_target": [v["saturated_target"] for v in diag.views],
             "unidentified": diag.unidentified, "no_effect": diag.no_effect}

@@ -53,15 +53,16 @@ def need(width: int, height: int, triangles: int, what: str) -> int:
     return width * height * BYTES_PER_PIXEL[what] + triangles * BYTES_PER_TRIANGLE
 
 
-def check_view(width: int, height: int, triangles: int, what: str, views: int = 1) -> None:
+def check_view(width: int, height: int, triangles: int, what: str, views: int = 1,
+               where=None) -> None:
     """BudgetError when `views` views of width × height of a mesh of `triangles` triangles
-    would need more memory than `limit()`, saying both."""
+    would need more memory than `limit()`, saying both (after `where`, the scene file)."""
     needed = views * need(width, height, triangles, what)
     available = limit()
     if needed > available:
         gb = lambda b: f"{b / (1 << 30):.1f} GB"
         raise BudgetError(
-            f"a {what} of {views} view(s) of {width}x{height} pixels and {triangles:,} "
+            (f"{where}: " if where is not None else "") + f"a {what} of {views} view(s) of {width}x{height} pixels and {triangles:,} "
             f"triangles needs about {gb(needed)} ({BYTES_PER_PIXEL[what]} bytes a pixel, "
             f"{BYTES_PER_TRIANGLE} a triangle); {gb(available)} is available (set "
             "CALIB_MEMORY_LIMIT to change the limit); use a smaller viewport")

@@ -52,7 +52,7 @@ def prepare(scene: Scene, view: int = 0) -> ViewGeometry:
     (model.budget.BudgetError first when that would need more memory than there is)."""
     cam = scene.views[view].camera
     mesh = scene.mesh
-    check_view(scene.width, scene.height, len(mesh.triangles), "render")
+    check_view(scene.width, scene.height, len(mesh.triangles), "render", where=scene.path)
     clip = clip_coordinates(cam.projection, cam.modelview, mesh.positions)
     frags = rasterize(clip, mesh.triangles, scene.width, scene.height)
     used, compact = np.unique(frags.vertex, return_inverse=True)

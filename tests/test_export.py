@@ -451,10 +451,10 @@ def test_read_only_folder_is_a_clear_error(tmp_path, monkeypatch):
 
 
 def _calib(capsys, monkeypatch, *args) -> tuple[int, str]:
-    """`calib ARGS` in this process (without touching the JAX compilation cache settings)."""
+    """`calib ARGS` in this process (its programs kept in the process, not on disk)."""
     import calib.cli
 
-    monkeypatch.setattr(calib.cli, "_jax_cache", lambda: None)
+    monkeypatch.setenv("CALIB_CACHE", "off")  # programs kept in this process only
     code = calib.cli.main([str(a) for a in args])
     return code, capsys.readouterr().err
 

@@ -58,6 +58,36 @@ def test_other_static_values_or_shapes_are_other_programs(folder):
     np.testing.assert_allclose(out[1]["b"], 3.5)
 
 
+def test_a_process_holds_at_most_max_programs_the_least_recently_used_dropped(monkeypatch):
+    monkeypatch.setattr(programs, "MAX_PROGRAMS", 3)
+    monkeypatch.setattr(programs, "folder", lambda: None)
+    programs.forget()
+    x, tree = _args()
+    for k in (0.0, 1.0, 2.0, 0.0, 3.0):          # 0.0 used again before 3.0 comes
+        out = programs.compiled(_program, (k, 1.0), x, tree)(x, tree)
+        np.testing.assert_allclose(out[0], np.sin(x) * k + 3.0, rtol=1e-6)
+    assert [key[2] for key in programs._MEMORY] == [(2.0, 1.0), (0.0, 1.0), (3.0, 1.0)]
+
+
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="Linux' memory maps")
+def test_compiling_ever_more_programs_keeps_the_memory_maps_bounded(monkeypatch):
+    """Each compiled program holds memory maps of its own; a process may have 65,530. With
+    programs dropped beyond MAX_PROGRAMS, 60 programs end where the first 10 left the count."""
+    def maps():
+        return len(Path("/proc/self/maps").read_text().splitlines())
+
+    monkeypatch.setattr(programs, "MAX_PROGRAMS", 4)
+    monkeypatch.setattr(programs, "folder", lambda: None)
+    programs.forget()
+    x, tree = _args()
+    counts = []
+    for k in range(60):
+        programs.compiled(_program, (float(k), 2.0), x, tree)(x, tree)
+        counts.append(maps())
+    grown_early, grown_late = counts[9] - counts[0], counts[59] - counts[9]
+    assert grown_late <= max(grown_early, 20), counts
+
+
 def test_a_damaged_file_is_replaced_not_run(folder, monkeypatch):
     x, tree = _args()
     programs.compiled(_program, (2.0, 3.0), x, tree)

@@ -149,7 +149,8 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
     if not view_ids:
         raise FitError(f"{scene.path or 'scene'}: every view is held out (holdout = true); "
                        "at least one view must be fitted")
-    check_view(scene.width, scene.height, len(scene.mesh.triangles), "fit", len(view_ids))
+    check_view(scene.width, scene.height, len(scene.mesh.triangles), "fit", len(view_ids),
+               scene.path)
     state = make_state(scene)
     held = frozenset(i for i, v in enumerate(scene.views) if v.holdout)
     params = select(state, list(free), list(tie), held)

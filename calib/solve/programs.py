@@ -14,6 +14,11 @@ The key hashes the program's identity: the function's name, `repr(static)`, the 
 `calib/`, the versions of the libraries that trace, the backend and the x64 flag. Any change
 to those gives a new key, so a stale program is never run. Without a cache folder (the
 library's default) nothing is written.
+
+A process holds at most MAX_PROGRAMS programs, the least recently used dropped first (a later
+call loads or compiles it again). Each holds its machine code in memory maps of its own, about
+a hundred for a fit's larger programs, and Linux allows a process 65,530 of them: unbounded,
+a process that fits some thirty reference scenes one after another is aborted by LLVM.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
+from collections import OrderedDict
 from functools import cache
 from importlib import metadata
 from pathlib import Path
@@ -28,7 +34,8 @@ from pathlib import Path
 import jax
 import numpy as np
 
-_MEMORY: dict = {}
+MAX_PROGRAMS = 128
+_MEMORY: OrderedDict = OrderedDict()
 LIBRARIES = ("jax", "jaxlib", "equinox", "lineax", "optimistix", "numpy")
 
 
@@ -76,7 +83,9 @@ def compiled(fn, static, *args, persist: bool = True):
     False for a program that cannot be serialized (one holding a host callback)."""
     leaves, tree = jax.tree_util.tree_flatten(args)
     key = (fn.__module__, fn.__qualname__, static, tree, _signature(leaves))
-    if key not in _MEMORY:
+    if key in _MEMORY:
+        _MEMORY.move_to_end(key)
+    else:
         flat = lambda *xs: fn(static, *jax.tree_util.tree_unflatten(tree, xs))
         kept = folder() if persist else None
         if kept is None:
@@ -84,6 +93,8 @@ def compiled(fn, static, *args, persist: bool = True):
         else:
             program = jax.jit(_exported(flat, kept, key, leaves).call)
         _MEMORY[key] = program.lower(*leaves).compile()
+        while len(_MEMORY) > MAX_PROGRAMS:
+            _MEMORY.popitem(last=False)
     exe = _MEMORY[key]
 
     def run(*args):
