@@ -17,7 +17,9 @@ Per material folder of examples/references (4 fitting views, 2 held out), five f
              reaches at best, with no vertex density in the way (the ceiling).
 
 Then the tessellation study: the preset fitted at subdivision k = 1, 2, 3, 4, 6, its error
-against the lit vertices and the fit's time. Errors are CIEDE2000 (mean, 95th percentile) and
+against the lit vertices and the fit's time: the first fit (every program compiled), the same
+fit again (every program compiled already: what each later fit costs), and the solve's own
+compile and run. Errors are CIEDE2000 (mean, 95th percentile) and
 RMSE of the 8-bit frame against the reference's display values, over the counted pixels.
 Figures: docs/figures/references_<material>.png (reference | thesis' constants | fitted
 preset | residual, a held-out view) and docs/figures/tessellation.png.
@@ -67,19 +69,25 @@ def variant(doc: dict, config: str, k: int) -> tuple[dict, list, list]:
     return doc, list(DEFAULT_FREE), []
 
 
-def run(folder: str, config: str, k: int = 1) -> tuple[dict, object]:
-    """One fit of `folder` in `config`; (its figures, the calib.fit.Fit)."""
+def run(folder: str, config: str, k: int = 1, again: bool = False) -> tuple[dict, object]:
+    """One fit of `folder` in `config`; (its figures, the calib.fit.Fit). again: fit a second
+    time, with every program compiled, and record that time too (`warm_s`)."""
     path = REFS / folder / "scene.toml"
     doc, free, tie = variant(tomllib.loads(path.read_text()), config, k)
     scene = loads_scene(tomli_w.dumps(doc), path.parent, str(path))
     t0 = time.perf_counter()
     result = fit(scene, free, tie)
     wall = time.perf_counter() - t0
+    warm = None
+    if again:
+        t1 = time.perf_counter()
+        fit(scene, free, tie)
+        warm = time.perf_counter() - t1
     material = next(iter(scene.lighting.materials))
     m = result.state.lighting.materials[material]
     lit = sum(len(v.geometry.eye_positions) for v in result.problem.views)
-    row = {"folder": folder, "config": config, "subdivide": k, "wall_s": wall,
-           "compile_s": result.solution.compile_s, "status": result.solution.status,
+    row = {"folder": folder, "config": config, "subdivide": k, "wall_s": wall, "warm_s": warm,
+           "compile_s": result.solution.compile_s, "solve_s": result.solution.run_s, "status": result.solution.status,
            "steps": result.solution.steps, "triangles": int(len(scene.mesh.triangles)),
            "lit_vertices": lit, "fit": summary(result.diagnosis.views),
            "holdout": summary(list(result.holdout.values())),
@@ -91,7 +99,8 @@ def run(folder: str, config: str, k: int = 1) -> tuple[dict, object]:
     row["shininess_binds"] = row["shininess"] >= 127.9 and config != "thesis"
     print(f"  {folder:18s} {config:10s} k={k}  ΔE00 fit {row['fit']['delta_e_mean']:5.2f} "
           f"held out {row['holdout']['delta_e_mean']:5.2f} (p95 {row['holdout']['delta_e_p95']:5.2f})"
-          f"  shininess {row['shininess']:6.1f}  {wall:5.1f} s", flush=True)
+          f"  shininess {row['shininess']:6.1f}  {wall:5.1f} s"
+          + (f" (again {warm:4.1f} s)" if again else ""), flush=True)
     return row, result
 
 
@@ -140,11 +149,12 @@ def tessellation_figure(rows: list, path: Path) -> None:
         mine = [r for r in rows if r["folder"] == folder]
         v = [r["lit_vertices"] for r in mine]
         axes[0].plot(v, [r["holdout"]["delta_e_mean"] for r in mine], "o-", label=folder)
-        axes[1].plot(v, [r["wall_s"] for r in mine], "o-", label=folder)
+        axes[1].plot(v, [r["warm_s"] for r in mine], "o-", label=folder)
     axes[0].set(xscale="log", xlabel="lit vertices (4 fitting views)",
                 ylabel="held-out ΔE00, mean", title="error against vertex count")
     axes[1].set(xscale="log", yscale="log", xlabel="lit vertices (4 fitting views)",
-                ylabel="fit wall seconds (calib.fit)", title="fit time against vertex count")
+                ylabel="seconds, whole fit, programs compiled",
+                title="fit time against vertex count")
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend(fontsize=7)
@@ -164,11 +174,12 @@ def tables(result: dict) -> str:
         out.append(f"| {r['folder']} | {name} | {f['delta_e_mean']:.2f} | {f['delta_e_p95']:.2f} "
                    f"| {f['rmse_255']:.1f} | {h['delta_e_mean']:.2f} | {h['delta_e_p95']:.2f} | "
                    f"{h['rmse_255']:.1f} | {shin} |")
-    out += ["", "| material | k | triangles | lit vertices | held-out ΔE00 | fit s |",
-            "|---|---:|---:|---:|---:|---:|"]
+    out += ["", "| material | k | triangles | lit vertices | held-out ΔE00 | first fit (s) | "
+            "again (s) | solve compile (s) | solve run (s) |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in result["tessellation"]:
         out.append(f"| {r['folder']} | {r['subdivide']} | {r['triangles']} | {r['lit_vertices']} "
-                   f"| {r['holdout']['delta_e_mean']:.2f} | {r['wall_s']:.1f} |")
+                   f"| {r['holdout']['delta_e_mean']:.2f} | {r['wall_s']:.1f} | {r['warm_s']:.1f} "
+                   f"| {r['compile_s']:.1f} | {r['solve_s']:.2f} |")
     return "\n".join(out)
 
 
@@ -189,11 +200,15 @@ def main(argv=None) -> int:
     for folder in a.materials:
         fits = {}
         for config in CONFIGS:
-            row, fits[config] = run(folder, config, a.subdivide if config == "subdivided" else 1)
+            k = a.subdivide if config == "subdivided" else 1
+            row, fits[config] = run(folder, config, k, again=config == "preset" or
+                                    (config == "subdivided" and k in a.levels))
             rows.append(row)
         figure(folder, fits, FIGURES / f"references_{folder}.png")
-        tess += [r for r in rows if r["folder"] == folder and r["config"] == "preset"]
-        tess += [run(folder, "subdivided", k)[0] for k in a.levels if k > 1]
+        done = {r["subdivide"]: r for r in rows if r["folder"] == folder and
+                r["config"] in ("preset", "subdivided")}
+        tess += [done[k] if k in done else run(folder, "subdivided", k, again=True)[0]
+                 for k in a.levels]
     tessellation_figure(tess, FIGURES / "tessellation.png")
     result = {"command": "python experiments/reference_study.py " + " ".join(argv or sys.argv[1:]),
               "date": now(), "total_s": time.perf_counter() - t0, "rows": rows,

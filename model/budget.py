@@ -2,8 +2,9 @@
 
 A view costs memory in proportion to its pixels (the rasterizer's depth buffer and fragments,
 the image, the targets) and its mesh's triangles. The figures are measured
-(experiments/memory.py, docs/limits.md): peak resident memory over that of an idle process,
-for the thesis building at viewports of 1024² to 4096².
+(experiments/memory.py, docs/limits.md): the growth of a process's peak resident memory with
+the pixels (the thesis building at 256² to 4096²) and with the triangles (a sphere of 10,000
+to 1,000,000 triangles), rounded up from the largest slope.
 
     check_view(width, height, triangles, "render")   # BudgetError with the estimate and the limit
 
@@ -15,8 +16,8 @@ from __future__ import annotations
 
 import os
 
-BYTES_PER_PIXEL = {"render": 180, "fit": 420}   # measured, docs/limits.md
-BYTES_PER_TRIANGLE = 1000
+BYTES_PER_PIXEL = {"render": 200, "fit": 440}   # measured (experiments/memory.py), docs/limits.md
+BYTES_PER_TRIANGLE = 1100
 
 
 class BudgetError(MemoryError):

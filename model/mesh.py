@@ -18,7 +18,7 @@ class MeshError(ValueError):
     """A malformed mesh or mesh file; the message names the file and line."""
 
 
-MAX_TRIANGLES = 4_000_000   # about 1 KB per triangle while a view is prepared: ~4 GB
+MAX_TRIANGLES = 4_000_000   # about 1.1 KB per triangle while a view is prepared: ~4.4 GB
 MAX_OBJ_BYTES = 400 << 20   # an OBJ file of more text than this holds more triangles than that
 
 
@@ -27,7 +27,7 @@ def check_size(triangles: int, what: str) -> None:
     before it is built)."""
     if triangles > MAX_TRIANGLES:
         raise MeshError(f"{what}: {triangles:,} triangles; at most {MAX_TRIANGLES:,} (about "
-                        "1 KB each while a view is prepared)")
+                        "1.1 KB each while a view is prepared)")
 
 
 @dataclass(frozen=True, eq=False)
