@@ -163,10 +163,25 @@ def tessellation_figure(rows: list, path: Path) -> None:
     plt.close(fig)
 
 
+def summary_table(result: dict) -> list[str]:
+    """Held-out mean ΔE00 per material (rows) and configuration (columns), and the preset's
+    error as a multiple of the per-pixel ceiling's."""
+    got = {(r["folder"], r["config"]): r["holdout"]["delta_e_mean"] for r in result["rows"]}
+    folders = list(dict.fromkeys(r["folder"] for r in result["rows"]))
+    out = ["| material | " + " | ".join(CONFIGS) + " | preset / phong |",
+           "|---|" + "---:|" * (len(CONFIGS) + 1)]
+    for f in folders:
+        ratio = got[f, "preset"] / got[f, "phong"]
+        out.append(f"| {f} | " + " | ".join(f"{got[f, c]:.2f}" for c in CONFIGS)
+                   + f" | {ratio:.2f} |")
+    return out
+
+
 def tables(result: dict) -> str:
-    """The docs' tables: per material and configuration, then the tessellation study."""
-    out = ["| material | fit | ΔE00 mean (fit views) | p95 | RMSE /255 | ΔE00 mean (held out) "
-           "| p95 | RMSE /255 | shininess |", "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    """The docs' tables: the summary, per material and configuration, the tessellation study."""
+    out = summary_table(result) + [
+        "", "| material | fit | ΔE00 mean (fit views) | p95 | RMSE /255 | ΔE00 mean (held out) "
+        "| p95 | RMSE /255 | shininess |", "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in result["rows"]:
         f, h = r["fit"], r["holdout"]
         shin = f"{r['shininess']:.1f}" + (" (binds)" if r["shininess_binds"] else "")
