@@ -139,8 +139,8 @@ def machine_facts() -> dict:
 def gl_strings() -> dict:
     """GL_RENDERER, GL_VERSION, GL_VENDOR of the current OSMesa context (after a render)."""
     try:
-        from model.opengl import available
-        GL = available()[0]
+        from model.opengl import gl
+        GL = gl()[0]
         return {k: GL.glGetString(getattr(GL, f"GL_{k.upper()}")).decode()
                 for k in ("renderer", "version", "vendor")}
     except Exception as exc:  # noqa: BLE001 - facts only

@@ -111,7 +111,7 @@ def study(name: str, trials: int, seed: int = 0) -> dict:
             fails[k] += r.status != "successful"
             err[k, t] = r.values - truth
             crb_var[k, t] = var * inv_diag
-            se[k, t] = diagnose(r, images=False).stderr
+            se[k, t] = diagnose(r, profile=False).stderr  # the local (Cramér–Rao-like) s.e.
         print(f"  {name} trial {t + 1}/{trials} ({time.perf_counter() - t0:.0f} s)", flush=True)
     rmse = np.sqrt(np.mean(err ** 2, axis=1))
     crb = np.sqrt(np.mean(crb_var, axis=1))
