@@ -7,8 +7,9 @@ tests reproducible, and one compilation cache for the whole session.
   (never by the luck of a draw). The wider random exploration is
   `HYPOTHESIS_PROFILE=explore STRESS_FACTOR=10 python -m pytest tests/test_stress.py`
   (docs/developer.md).
-- The command-line tests share one persistent compilation cache (CALIB_CACHE) for the
-  session, so each program is compiled once, not in every `calib` process.
+- The tests, the `calib` processes they start and the notebooks' kernels share one
+  persistent compilation cache (CALIB_CACHE) for the session, so each program is compiled
+  once, not in every process.
 """
 
 import os
@@ -26,6 +27,10 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 _CACHE = tempfile.TemporaryDirectory(prefix="calib-test-cache-")
 os.environ.setdefault("CALIB_CACHE", str(Path(_CACHE.name) / "jax"))
+if os.environ["CALIB_CACHE"].lower() != "off":
+    from calib.solve.programs import use_cache
+
+    use_cache(os.environ["CALIB_CACHE"])
 
 
 @pytest.fixture(scope="session")
@@ -61,3 +66,37 @@ def small_fit(tmp_path):
     path = tmp_path / "fit.toml"
     path.write_text(tomli_w.dumps(d))
     return path
+
+
+@pytest.fixture
+def notebook(tmp_path, monkeypatch):
+    """`notebook(name)` executes notebooks/<name> top to bottom in a python3 kernel with
+    notebooks/ as its working directory, given the session's compilation cache first (a cell
+    the saved notebook lacks), and checks that it was saved without outputs and wrote only to
+    its temporary folder. The executed copy is left in tmp_path, for a look after a failure."""
+    import nbformat
+    from nbclient import NotebookClient
+
+    folder = Path(__file__).resolve().parents[1] / "notebooks"
+
+    def run(name: str) -> None:
+        nb = nbformat.read(folder / name, as_version=4)
+        assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code"), \
+            f"{name} is saved with outputs; clear them before committing"
+        monkeypatch.setenv("CALIB_NOTEBOOK_OUT", str(tmp_path / "out"))
+        monkeypatch.setenv("MPLBACKEND", "Agg")
+        if os.environ["CALIB_CACHE"].lower() != "off":
+            nb.cells.insert(0, nbformat.v4.new_code_cell(
+                "from calib.solve.programs import use_cache\n"
+                f"use_cache({os.environ['CALIB_CACHE']!r})"))
+        client = NotebookClient(nb, timeout=300, kernel_name="python3",
+                                resources={"metadata": {"path": str(folder)}})
+        before = sorted(p.name for p in folder.iterdir())
+        try:
+            client.execute()   # raises CellExecutionError, naming the cell, if any cell fails
+        finally:
+            nbformat.write(nb, tmp_path / name)
+        assert (tmp_path / "out").is_dir()
+        assert sorted(p.name for p in folder.iterdir()) == before, "a notebook wrote into notebooks/"
+
+    return run

@@ -54,3 +54,9 @@ def test_the_fit_reproduces_the_committed_preset(fits):
         width = np.nan_to_num(np.asarray(u["ci_high"], float) - np.asarray(u["ci_low"], float))
         tol = np.maximum(0.1 * width, 2e-3 * np.maximum(1.0, np.abs(want)))
         assert np.all(np.abs(got - want) <= tol), (field, got, want, tol)
+
+
+def test_the_references_notebook_runs(fits, notebook):
+    """notebooks/references.ipynb fits this reference too (and asserts the held-out
+    improvement); after `fits` its kernel finds the programs in the session's cache."""
+    notebook("references.ipynb")
