@@ -16,7 +16,9 @@ from model.agreement import agreement
 from model import (Camera, Light, Lighting, LightModel, Material, Mesh, Scene, View, astype,
                    generic_key, image, lighting_key, prepare, shade_vertices, vertex_colors)
 from model.lighting import ATTENUATION_FLOOR, safe_pow
-from test_stress import F32, F64, _unit, all_finite, bad_leaves
+from strategies import all_finite, bad_leaves, unit
+
+F32, F64 = jnp.float32, jnp.float64
 
 BLACK = (0.0, 0.0, 0.0, 1.0)
 WHITE = (1.0, 1.0, 1.0, 1.0)
@@ -48,7 +50,7 @@ DIFFUSE_ONLY = Material.make(ambient=BLACK, diffuse=WHITE, specular=BLACK, emiss
 def _spot_colors(cutoff, exponent, directions, dtype):
     """A spot at the eye-space origin pointing down -z (no attenuation, white diffuse), vertices
     at unit distance along `directions` with normals facing it: the color is the spot factor."""
-    u = _unit(directions)
+    u = unit(directions)
     spot = Light.make(0, position=(0, 0, 0, 1), spot_direction=(0, 0, -1), spot_cutoff=cutoff,
                       spot_exponent=exponent, specular=BLACK)
     return shade1([spot], u, -u, DIFFUSE_ONLY, dtype)[0][:, 0]
@@ -98,8 +100,8 @@ def test_n_dot_l_edge_has_no_diffuse_and_no_highlight(dtype):
         ambient_only = 0.05 + np.array([0.1, 0.2, 0.3]) * (0.1 + 0.2)  # (0.08, 0.11, 0.14)
         np.testing.assert_allclose(front[:2], [ambient_only] * 2, rtol=1e-6)
         np.testing.assert_allclose(back[[0, 2]], [ambient_only] * 2, rtol=1e-6)
-        n = _unit(N[2])
-        ndh = n @ _unit([1.0, 0.0, 1.0])
+        n = unit(N[2])
+        ndh = n @ unit([1.0, 0.0, 1.0])
         lit = ambient_only + 0.5 * n[0] + 0.25 * (1.0 if s == 0 else ndh ** s)
         np.testing.assert_allclose(front[2], lit, rtol=2e-5)
         # the back of N[1] has n·VP = +1e-3 but n·h < 0: diffuse, and a highlight only at
@@ -118,7 +120,7 @@ def test_shininess_zero_and_pow_zero(dtype):
         m = Material.make(ambient=BLACK, diffuse=(0.5, 0.5, 0.5, 1), specular=(0.3, 0.3, 0.3, 1),
                           emission=BLACK, shininess=s)
         c = shade1([light], P, N, m, dtype)[0][:, 0]
-        ndh1 = _unit([3, 0, 4.0]) @ _unit([1, 0, 1.0])
+        ndh1 = unit([3, 0, 4.0]) @ unit([1, 0, 1.0])
         expect = [0.5 / np.sqrt(2) + 0.3 * highlight[0],
                   0.5 * 0.6 + 0.3 * (1.0 if s == 0 else ndh1 ** s)]
         np.testing.assert_allclose(c, expect, rtol=2e-6, atol=1e-7)
