@@ -19,7 +19,7 @@ def job(tmp_path, capsys, monkeypatch):
     """A small valid job on disk (scene.toml, target.png) and `run(*argv)` -> (exit code,
     stderr lines), with the contract checked on the way: no traceback, and on failure one
     line, nothing written, every input unchanged."""
-    monkeypatch.setenv("CALIB_CACHE", "off")        # programs kept in this process only
+    monkeypatch.setenv("CALIB_CACHE", "off")        # main() leaves the cache conftest.py set
     d = doc("highlight")
     d["viewport"] = {"width": 24, "height": 24}
     write_png(tmp_path / "target.png", to_uint8(render(scene(d))))

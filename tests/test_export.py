@@ -320,10 +320,10 @@ def test_read_only_folder_is_a_clear_error(tmp_path, monkeypatch):
 
 
 def _calib(capsys, monkeypatch, *args) -> tuple[int, str]:
-    """`calib ARGS` in this process (its programs kept in the process, not on disk)."""
+    """`calib ARGS` in this process (its programs in the session cache of conftest.py)."""
     import calib.cli
 
-    monkeypatch.setenv("CALIB_CACHE", "off")  # programs kept in this process only
+    monkeypatch.setenv("CALIB_CACHE", "off")  # main() leaves the cache conftest.py set
     code = calib.cli.main([str(a) for a in args])
     return code, capsys.readouterr().err
 

@@ -110,7 +110,7 @@ def good_target():
 @given(data=st.data())
 def test_every_mutation_keeps_the_contract(data, good_target, tmp_path_factory, monkeypatch,
                                            capsys):
-    monkeypatch.setenv("CALIB_CACHE", "off")  # programs kept in this process only
+    monkeypatch.setenv("CALIB_CACHE", "off")  # main() leaves the cache conftest.py set
     folder = tmp_path_factory.mktemp("job")
     (folder / "sub").mkdir()
     d = data.draw(mutated_doc(), "scene")
@@ -171,7 +171,7 @@ def _valid(command: str, output, argv) -> None:
 
 def test_the_unmutated_job_succeeds(good_target, tmp_path, monkeypatch, capsys):
     """The base of the mutations is a valid job: each command succeeds on it."""
-    monkeypatch.setenv("CALIB_CACHE", "off")  # programs kept in this process only
+    monkeypatch.setenv("CALIB_CACHE", "off")  # main() leaves the cache conftest.py set
     (tmp_path / "scene.toml").write_text(tomli_w.dumps(BASE))
     (tmp_path / "target.png").write_bytes(good_target)
     for command, extra in (("render", []), ("export", ["--format", "json"]),

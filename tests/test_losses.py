@@ -67,7 +67,7 @@ def test_thesis_prior_fixes_the_rig_gauge(tmp_path):
 def test_cli_draws_residual_image_and_convergence_plot(tmp_path, capsys, monkeypatch):
     import calib.cli
 
-    monkeypatch.setenv("CALIB_CACHE", "off")  # programs kept in this process only
+    monkeypatch.setenv("CALIB_CACHE", "off")  # main() leaves the cache conftest.py set
     truth, target = _truth(tmp_path)
     (tmp_path / "s.toml").write_text(tomli_w.dumps(
         {**SMALL, "materials": {k: {} for k in SMALL["materials"]},

@@ -85,7 +85,7 @@ def test_calib_fit_reports_and_leaves_out_the_painted_pixels(spot, capsys, monke
     """`calib fit` (in this process, sharing its compiled programs with the tests above)."""
     import calib.cli
 
-    monkeypatch.setenv("CALIB_CACHE", "off")  # programs kept in this process only
+    monkeypatch.setenv("CALIB_CACHE", "off")  # main() leaves the cache conftest.py set
     truth, _, painted, bad, tmp = spot
     write_png(tmp / "painted.png", np.rint(painted * 255).astype(np.uint8))
     doc = json.loads(json.dumps(SPOT))

@@ -37,7 +37,7 @@ def test_phong_has_no_opengl_reference(tmp_path, capsys, monkeypatch):
 
     import calib.cli
 
-    monkeypatch.setenv("CALIB_CACHE", "off")  # programs kept in this process only
+    monkeypatch.setenv("CALIB_CACHE", "off")  # main() leaves the cache conftest.py set
     d = doc("highlight")
     d["render"] = {"shade_model": "phong"}
     (tmp_path / "s.toml").write_text(tomli_w.dumps(d))
