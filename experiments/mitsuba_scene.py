@@ -11,16 +11,13 @@ from __future__ import annotations
 import glob
 import os
 import re
-import tomllib
-from pathlib import Path
 
 import numpy as np
 
 from model.mesh import Mesh
+from model.presets import preset
 from model.rig import Rig
 from reference_materials import bsdf, tile_of
-
-PRESETS_FILE = Path(__file__).resolve().parents[1] / "model" / "presets.toml"   # the thesis'
 
 
 # ----------------------------------------------------------------------------- variant
@@ -148,19 +145,17 @@ def mitsuba_mesh(mi, part: dict, bsdf_object, name: str):
 
 # ----------------------------------------------------------------------------- lights, camera
 def rig_lights(eye, center) -> tuple[list[dict], np.ndarray]:
-    """The thesis rig (presets.toml [rigs.thesis], [light_models.thesis]) for a camera at
+    """The thesis rig (the `thesis` rig and light-model presets) for a camera at
     `eye` looking at `center`, as Mitsuba emitters: five dicts {position (3,), intensity (3,),
     distance D, attenuation att} with att = 1/(kc + kl D + kq D²) of the GL light and
     I = π · diffuse · att · D², and the constant environment radiance (3,) = global ambient
     + Σ_k att_k ambient_k. The factor π makes GL's constants the physical ones: a Lambertian
     surface of albedo ρ facing light k at the center has radiance ρ · diffuse · att (GL's
     diffuse term with d_m = ρ), and under the environment ρ · L_env (GL's ambient term)."""
-    with open(PRESETS_FILE, "rb") as f:
-        presets = tomllib.load(f)
     center = np.asarray(center, np.float64)
-    ambient = np.asarray(presets["light_models"]["thesis"]["ambient"][:3], np.float64)
+    ambient = np.asarray(preset("light_models", "thesis")["ambient"][:3], np.float64)
     out = []
-    for light in Rig.make(**presets["rigs"]["thesis"]).lights(eye, center):
+    for light in Rig.make(**preset("rigs", "thesis")).lights(eye, center):
         pos = np.asarray(light.position[:3], np.float64)
         dist = float(np.linalg.norm(pos - center))
         att = 1.0 / float(light.constant_attenuation + light.linear_attenuation * dist +

@@ -114,8 +114,8 @@ def write_library(results: list, index: dict) -> None:
     """model/presets_measured.toml and examples/presets_measured.h from the material fits."""
     library = {f"pbr_{r['folder']}": preset_entry(r, index) for r in results
                if r["folder"] in MATERIALS and r["status"] == "successful"}
-    missing = [r["folder"] for r in results if r["folder"] in MATERIALS and r not in
-               [x for x in results if x["status"] == "successful"]]
+    missing = [r["folder"] for r in results
+               if r["folder"] in MATERIALS and r["status"] != "successful"]
     if missing:
         print(f"  no preset for {missing}: their fits did not converge", flush=True)
     text = ("# Material presets fitted to physically based references (examples/references)\n"

@@ -87,8 +87,9 @@ def run(folder: str, config: str, k: int = 1, again: bool = False) -> tuple[dict
     m = result.state.lighting.materials[material]
     lit = sum(len(v.geometry.eye_positions) for v in result.problem.views)
     row = {"folder": folder, "config": config, "subdivide": k, "wall_s": wall, "warm_s": warm,
-           "compile_s": result.solution.compile_s, "solve_s": result.solution.run_s, "status": result.solution.status,
-           "steps": result.solution.steps, "triangles": int(len(scene.mesh.triangles)),
+           "compile_s": result.solution.compile_s, "solve_s": result.solution.run_s,
+           "status": result.solution.status, "steps": result.solution.steps,
+           "triangles": len(scene.mesh.triangles),
            "lit_vertices": lit, "fit": summary(result.diagnosis.views),
            "holdout": summary(list(result.holdout.values())),
            "shininess": float(np.asarray(m.shininess)),

@@ -63,7 +63,8 @@ def check_view(width: int, height: int, triangles: int, what: str, views: int = 
     if needed > available:
         gb = lambda b: f"{b / (1 << 30):.1f} GB"
         raise BudgetError(
-            (f"{where}: " if where is not None else "") + f"a {what} of {views} view(s) of {width}x{height} pixels and {triangles:,} "
+            (f"{where}: " if where is not None else "") + f"a {what} of {views} view(s) of "
+            f"{width}x{height} pixels and {triangles:,} "
             f"triangles needs about {gb(needed)} ({BYTES_PER_PIXEL[what]} bytes a pixel, "
             f"{BYTES_PER_TRIANGLE} a triangle); {gb(available)} is available (set "
             "CALIB_MEMORY_LIMIT to change the limit); use a smaller viewport")

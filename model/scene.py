@@ -194,12 +194,11 @@ def _material(table, where: str) -> Material:
 MATERIAL_NAME_FORBIDDEN = ".[]*"  # they would make parameter paths ambiguous
 
 
-def _material_name(m: str, name: str) -> bool:
+def _check_material_name(m: str, name: str) -> None:
     if not m or any(c in m for c in MATERIAL_NAME_FORBIDDEN) or m != m.strip():
         raise SceneError(f"{name}: materials.{m!r}: a material name must be non-empty, without "
                          "surrounding spaces and without '.', '[', ']' or '*' (they would make "
                          "parameter paths such as materials.NAME.diffuse ambiguous)")
-    return True
 
 
 def _camera(values: dict, width: int, height: int, where: str) -> Camera:
@@ -249,8 +248,10 @@ def loads_scene(text: str, base: Path = Path("."), name: str = "<scene>") -> Sce
                          f"({first} from the rig); OpenGL has at most {MAX_LIGHTS}")
     lights = tuple(Light.make(first + i, **read_table(t, "light", f"{name}: lights[{i}]"))
                    for i, t in enumerate(lights_raw))
-    materials = {m: _material(t, f"{name}: materials.{m}")
-                 for m, t in _top(doc, "materials", name).items() if _material_name(m, name)}
+    tables = _top(doc, "materials", name)
+    for m in tables:
+        _check_material_name(m, name)
+    materials = {m: _material(t, f"{name}: materials.{m}") for m, t in tables.items()}
     lighting = Lighting(lights, materials, LightModel.make(**lm))
     try:
         validate(lighting, name)

@@ -143,8 +143,7 @@ def _profile_check(problem, values, sigma2, deff, identified, lo, hi, labels):
                  / max(sigma2, 1e-300) / deff[j[0]])
         ok = delta <= threshold
         label = labels[j[0]]
-        out[label] = {"shininess": prof.grid.tolist(), "delta": delta.tolist(),
-                      "change_255": (255 * prof.change).tolist()}
+        out[label] = {"shininess": prof.grid.tolist(), "delta": delta.tolist()}
         if ok[0] and ok[-1]:  # the lowest and the highest shininess explain the images alike
             flat.append(label)
             identified[j] = False

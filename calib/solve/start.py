@@ -26,15 +26,9 @@ from dataclasses import dataclass, replace
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from model.render import vertex_colors
-
-from ..problem.batch import each, stack
-from ..problem.residual import view_lighting
-from .programs import compiled
 from .least_squares import jacobian
 
 GRID = np.geomspace(1.0, 128.0, 22)
@@ -45,21 +39,16 @@ SAMPLE = 6000  # counted pixels per view used by the scan
 class Profile:
     """The cost along one free shininess group (index `group` of the free groups): `grid` (G,)
     shininess values; `cost` (G,) the subsample's Σ r² over its faces' pixels, their colors
-    re-fitted; `colors` (G, k) those colors (value-vector components `columns`); `change` (G,)
-    the largest change of a color its faces show (display units) from the lowest cost's, of a
-    lit vertex (Gouraud and flat shading: every pixel mixes its triangle's vertex colors) or
-    of a sampled pixel (per-fragment lighting); `sampled`, `pixels`, `vertices`: its faces'
-    pixels in the subsample, counted pixels in all, and lit vertices in the fitted views."""
+    re-fitted; `colors` (G, k) those colors (value-vector components `columns`); `sampled`,
+    `pixels`: its faces' pixels in the subsample and counted pixels in all."""
 
     group: int
     grid: np.ndarray
     cost: np.ndarray
     columns: np.ndarray
     colors: np.ndarray
-    change: np.ndarray
     sampled: int
     pixels: int
-    vertices: int
 
 
 def _codes(view, sel) -> np.ndarray:
@@ -152,8 +141,6 @@ def _scan(problem, values, seed, at_values, steps, from_small) -> list[Profile]:
     grid = np.unique(np.concatenate([GRID] + own))
     cost = {i: np.full(len(grid), np.inf) for i in rows}
     found = {i: np.zeros((len(grid), len(cols[i]))) for i in rows}
-    weights = np.repeat(np.concatenate([np.asarray(v.sqrt_w) for v in views]), 3)
-    shown = []  # per grid value, per group: the colors its faces show
     for k, s in enumerate(grid):
         v = np.array(values, np.float64)
         for _, _, c, _ in plan:
@@ -173,49 +160,15 @@ def _scan(problem, values, seed, at_values, steps, from_small) -> list[Profile]:
                     v[cols[i]] = np.asarray(values)[cols[i]]
         # judge each material's colors by the real (clamped) cost over all its pixels
         r = np.asarray(scan.residual(v))
-        pixels = r / np.where(weights > 0, weights, 1.0)  # prediction − target
-        shown.append(_shown(problem, v, codes, {i: pixels[m] for i, m in rows.items()}))
         for i, mine in rows.items():
             cost[i][k] = float(np.sum(r[mine] ** 2))
             found[i][k] = v[cols[i]]
     out = []
     for i, mine in rows.items():
-        if not mine.any():
-            continue
-        best = shown[int(np.argmin(cost[i]))][i]
-        change = np.array([np.abs(c[i] - best).max(initial=0.0) for c in shown])
-        lit = sum(int(np.isin(2 * np.asarray(v.geometry.material) + b, codes[i]).sum())
-                  for v in problem.views for b in (0, 1))
-        out.append(Profile(i, grid, cost[i], cols[i], found[i], change, int(mine.sum()) // 3,
-                           int(np.isin(every, codes[i]).sum()), lit))
+        if mine.any():
+            out.append(Profile(i, grid, cost[i], cols[i], found[i], int(mine.sum()) // 3,
+                               int(np.isin(every, codes[i]).sum())))
     return out
-
-
-def _vertex_tables(_, batches, state) -> list:
-    def table(view):
-        front, back = vertex_colors(view.geometry, view_lighting(view, state), view.key,
-                                    jnp.float64)
-        return front, (front if back is None else back)
-
-    return each(batches, table, cut="vertices")
-
-
-def _shown(problem, values, codes: dict, pixels: dict) -> dict:
-    """Per shininess group, the colors (flat) its faces show at `values`: the lit vertices'
-    of every fitted view, front and back side, or the sampled `pixels` with per-fragment
-    lighting."""
-    if problem.scene.shade_model == "phong":
-        return pixels
-    state = problem.params.state(jnp.asarray(values, problem.dtype))
-    out = {i: [] for i in codes}
-    batches = stack([v.reduced() for v in problem.views])
-    tables = compiled(_vertex_tables, None, batches, state)(batches, state)
-    for view, (front, back) in zip(problem.views, tables):
-        front, back = np.asarray(front), np.asarray(back)
-        code = 2 * np.asarray(view.geometry.material)
-        for i, c in codes.items():
-            out[i] += [front[np.isin(code, c)].reshape(-1), back[np.isin(code + 1, c)].reshape(-1)]
-    return {i: np.concatenate(parts) for i, parts in out.items()}
 
 
 def initial_values(problem, seed: int = 0) -> np.ndarray:
