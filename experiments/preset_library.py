@@ -37,7 +37,7 @@ from calib.tables.cheader import to_c  # noqa: E402
 from calib.tables.export import toml_text  # noqa: E402
 from calib.tables.numbers import f32_float  # noqa: E402
 from calib.tables.table import build_table  # noqa: E402
-from model import load_scene  # noqa: E402
+from model import load_scene, presets  # noqa: E402
 
 REFS = ROOT / "examples" / "references"
 PRESETS = ROOT / "model" / "presets_measured.toml"
@@ -122,9 +122,7 @@ def write_library(results: list, index: dict) -> None:
             f"# by `{COMMAND}`: regenerate, do not edit. Each has its provenance\n"
             "# and the per-value uncertainty of its fit; docs/references.md explains them.\n")
     PRESETS.write_text(text + toml_text({"materials": library}))
-    import model.presets  # noqa: PLC0415  (the library just written is read afresh)
-
-    model.presets._table.cache_clear()
+    presets.reload()  # the library just written is read afresh
     with tempfile.TemporaryDirectory() as tmp:
         scene = Path(tmp) / "library.toml"
         scene.write_text(tomli_w.dumps({

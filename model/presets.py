@@ -48,6 +48,11 @@ def _table() -> dict:
     return out
 
 
+def reload() -> None:
+    """Read the preset files again at the next lookup (after one was regenerated)."""
+    _table.cache_clear()
+
+
 def _kind(kind: str) -> dict:
     if kind not in KINDS:
         raise PresetError(f"unknown preset kind {kind!r}; valid kinds: {', '.join(KINDS)}")
