@@ -52,6 +52,10 @@ def cmd_render(args) -> int:
     scene = load_scene(args.scene)
     check_outputs({"-o": args.output}, scene.inputs)
     view = _view(scene, args.view)
+    if args.backend == "opengl" and scene.shade_model == "phong":
+        raise UsageError(f"{args.scene}: render.shade_model = \"phong\" (per-fragment "
+                         "lighting) exists only in the model; OpenGL 1.x draws \"smooth\" or "
+                         "\"flat\": use --backend model")
     geometry = prepare(scene, view)
     if len(geometry.frags.pixel) == 0:
         p = scene.mesh.positions[scene.mesh.triangles]
@@ -83,22 +87,62 @@ def cmd_export(args) -> int:
     return 0
 
 
+def _number(x: float) -> str:
+    """A value as a person reads it: 4 decimals where that shows it, else 4 significant
+    digits (1e-30 is not 0.0000)."""
+    return f"{x:.4f}" if x == 0 or 1e-3 <= abs(x) < 1e5 else f"{x:.4g}"
+
+
+def _name(paths: list) -> str:
+    """One line's name for a group of tied paths: the path with the indices or names that
+    differ as `*`, and how many it ties (`views[*].exposure (6 tied)`)."""
+    from .problem.paths import ParamPath
+
+    if len(paths) == 1:
+        return paths[0]
+    ps = [ParamPath.parse(p) for p in paths]
+    first = ps[0]
+    owner = first.owner if len({p.owner for p in ps}) == 1 else "*"
+    return f"{ParamPath(first.kind, owner, first.name, first.back)} ({len(ps)} tied)"
+
+
 def _table(rep: dict) -> str:
     """The fitted parameter table, as a person reads it."""
     from .problem.paths import ParamPath
 
-    lines = [f"{'parameter':44s} {'value':>9s} {'± s.e.':>9s}   95% interval"]
-    for label, e in rep["parameters"].items():
+    rows = []
+    for e in rep["parameters"].values():
         letters = ParamPath.parse(e["paths"][0]).field.component_names()
+        name = _name(e["paths"])
         for i, v in enumerate(e["value"]):
-            name = label if len(e["value"]) == 1 else f"{label}[{letters[i]}]"
+            label = name if len(e["value"]) == 1 else f"{name}[{letters[i]}]"
             if e["identified"][i] and e["stderr"][i] is not None:
-                se = f"{e['stderr'][i]:9.4f}"
-                ci = f"[{e['ci_low'][i]:.4f}, {e['ci_high'][i]:.4f}]"
+                se = _number(e["stderr"][i])
+                ci = f"[{_number(e['ci_low'][i])}, {_number(e['ci_high'][i])}]"
             else:
-                se, ci = f"{'—':>9s}", "not identified"
-            lines.append(f"{name:44s} {v:9.4f} {se}   {ci}")
+                se, ci = "—", "not identified"
+            rows.append((label, _number(v), se, ci))
+    width = max([len("parameter")] + [len(r[0]) for r in rows])
+    lines = [f"{'parameter':{width}s} {'value':>10s} {'± s.e.':>10s}   95% interval"]
+    lines += [f"{n:{width}s} {v:>10s} {se:>10s}   {ci}" for n, v, se, ci in rows]
     return "\n".join(lines)
+
+
+_SAID = {"successful": "successful", "max_steps_reached": "stopped at its step limit",
+         "nonlinear_max_steps_reached": "stopped at its step limit"}
+
+
+def _solver_line(sol) -> str:
+    """What the solver(s) did: one solve, or LM stopped at its step limit and L-BFGS-B on
+    from there, or several starts."""
+    times = f"compile {sol.compile_s:.1f} s, run {sol.run_s:.1f} s"
+    if len(sol.stages) == 1:
+        return (f"solver {sol.solver}: {_SAID.get(sol.status, sol.status)} after {sol.steps} "
+                f"steps; {times}")
+    return (f"solver {sol.solver}: {_SAID.get(sol.status, sol.status)} after {sol.steps} steps "
+            f"in all; {times}\n  stages: " + "; ".join(
+                " ".join(_SAID.get(w.rstrip(":;,"), w) for w in st.split(" "))
+                for st in sol.stages))
 
 
 def _errors(e: dict) -> str:
@@ -112,21 +156,27 @@ def _print_fit(result, rep: dict) -> None:
     sol = result.solution
     print(_table(rep))
     errs = rep["image_errors"]
-    print(f"\nsolver {sol.solver}: {sol.status} after {sol.steps} steps; compile "
-          f"{sol.compile_s:.1f} s, run {sol.run_s:.1f} s")
-    if len(sol.stages) > 1:
-        print("  stages: " + "; ".join(sol.stages))
+    print("\n" + _solver_line(sol))
     print(f"image: {_errors(errs)}, saturated {errs['saturated_target']:.1%} of target channels")
     for i, e in result.holdout.items():
         print(f"held-out view {i}: {_errors(e)}")
+    print("  (errors: the fitted frame rounded to 8 bits, as GL writes it, against the target "
+          "as the fit displays it, on the counted pixels; rounding alone is RMSE 0.29/255)")
     o = result.outliers
     if o is not None and o.pixels:
-        what = (f"left out {o.pixels} pixels" if o.excluded else
-                f"kept {o.pixels} pixels (more than {MAX_FRACTION:.0%}: the scene, not "
-                "some pixels, differs from the target)")
+        if o.excluded:
+            what, hint = f"left out {o.pixels} pixels", "; --keep-outliers keeps them"
+        else:
+            what, hint = (f"kept {o.pixels} pixels (more than {MAX_FRACTION:.0%}: the scene, "
+                          "not some pixels, differs from the target)"), ""
         print(f"outliers: {what} that the fit cannot explain (error > "
               f"{255 * o.threshold:.1f}/255, {o.fraction:.2%} of the counted "
-              "pixels); --residual-image shows where, --keep-outliers keeps them")
+              f"pixels); --residual-image shows where{hint}")
+    for note in result.notes:
+        print(f"note: {note}")
+    for name in result.diagnosis.at_bound:
+        print(f"not identified: {name} (on its bound with no standard error: the images "
+              "would move it past its range, or the fit is exact)")
     for combo in rep["unidentified"]:
         terms = " ".join(f"{c:+.2f}·{n}" for n, c in combo["combination"])
         print(f"not identifiable (the images cannot tell apart): {terms}")
@@ -150,6 +200,10 @@ def cmd_fit(args) -> int:
     from .tables.io import atomic_write, check_outputs
 
     scene = load_scene(args.scene)
+    if args.target is not None and len(scene.views) > 1:
+        raise UsageError(f"--target {args.target}: {args.scene} has {len(scene.views)} views; "
+                         "--target stands for the target of a one-view scene. Give each view "
+                         "its target in its [[views]] entry")
     outputs = {"-o": args.output, "--report": args.report,
                "--residual-image": args.residual_image, "--convergence-plot": args.convergence_plot}
     check_outputs(outputs, scene.inputs + ((args.target,) if args.target else ()))
@@ -171,7 +225,8 @@ def cmd_fit(args) -> int:
         if issubclass(w.category, FitWarning):
             print(f"calib fit: warning: {w.message}", file=sys.stderr)
     rep = report(result)
-    _print_fit(result, rep)
+    if not args.quiet:
+        _print_fit(result, rep)
     if args.report:
         write_report(args.report, rep)
     if args.residual_image or args.convergence_plot:
@@ -182,13 +237,30 @@ def cmd_fit(args) -> int:
         if args.convergence_plot:
             convergence_plot(result.solution, args.convergence_plot)
     if not result.success:
-        print(f"calib fit: error: the solver did not converge ({result.solution.status}); "
-              f"{args.output} not written" + (f", see {args.report}" if args.report else ""),
-              file=sys.stderr)
+        why = result.failure or f"the solver did not converge ({result.solution.status})"
+        print(f"calib fit: error: {why}; {args.output} not written" +
+              (f", see {args.report}" if args.report else ""), file=sys.stderr)
         return 1
-    atomic_write(args.output, fitted_scene_text(result, args.output))
-    print(f"wrote {args.output}" + (f" and {args.report}" if args.report else ""))
+    text = fitted_scene_text(result, args.output)
+    _check_renders(text, args.output, scene)
+    atomic_write(args.output, text)
+    if not args.quiet:
+        print(f"wrote {args.output}" + (f" and {args.report}" if args.report else ""))
     return 0
+
+
+def _check_renders(text: str, output: Path, scene) -> None:
+    """FitError where the fitted scene file would not load (a fitted value outside what a
+    scene file accepts): nothing is written then."""
+    from model.scene import SceneError, loads_scene
+
+    from .problem import FitError
+
+    try:
+        loads_scene(text, Path(output).parent, str(output))
+    except SceneError as e:
+        raise FitError(f"the fitted values do not make a valid scene file ({e}); "
+                       f"{output} not written") from None
 
 
 def _positive_int(text: str) -> int:
@@ -257,7 +329,9 @@ def parser() -> argparse.ArgumentParser:
                    help="no refit without the pixels the fit cannot explain")
     f.add_argument("--residual-image", type=Path, help="PNG of target, fit and residual")
     f.add_argument("--convergence-plot", type=Path, help="PNG of the cost per evaluation")
-    f.add_argument("--quiet", action="store_true", help="no progress display")
+    f.add_argument("--quiet", action="store_true",
+                   help="print nothing on stdout (no progress, no table): warnings and errors "
+                        "still go to stderr, and the exit status tells the outcome")
     f.set_defaults(run=cmd_fit)
     e = sub.add_parser("export", help="write a scene's (fitted) constants as a parameter table",
                        parents=[common], description="Export the lights, materials and light model of a scene "

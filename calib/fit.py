@@ -13,7 +13,7 @@ calib.results.plots'.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import jax.numpy as jnp
 import numpy as np
@@ -21,16 +21,38 @@ import numpy as np
 from model.scene import Scene
 
 from .problem.params import DEFAULT_FREE, State, thesis_prior
-from .problem.problem import Problem, setup
+from .problem.problem import SATURATED_ERROR, Problem, saturated_fraction, setup
 from .problem.targets import load_target
 from .results.diagnosis import Diagnosis, diagnose
 from .results.errors import image_errors
 from .results.images import fitted_images, view_image
 from .results.outliers import Outliers, find, refit
 from .solve.least_squares import Solution, solve
+from .solve.multistart import best_of_starts
 from .solve.start import initial_values
 
 PRIORS = ("thesis",)
+
+
+def degenerate(problem: Problem, state: State, images) -> str | None:
+    """Why a converged solve is no fit, or None: a fitted view whose target is saturated at
+    the fitted exposure (a clamped target matches a clamped frame for free), or whose frame
+    and target are both black on every counted pixel that shows the scene."""
+    for k, i in enumerate(problem.view_ids):
+        target = problem.targets[k]
+        exposure = problem.exposure(k, state)
+        on = target.counted & np.asarray(problem.views[k].geometry.frags.coverage())
+        shown = target.display(exposure)[on]
+        saturated = saturated_fraction(shown)
+        at = f" at the fitted exposure {exposure:.4g}" if target.encoding == "linear" else ""
+        if saturated >= SATURATED_ERROR:
+            return (f"views[{i}]: {saturated:.1%} of the target's counted channels are "
+                    f"saturated (0 or 255){at}: a clamped target matches a clamped frame for "
+                    "free, so the values say nothing")
+        if shown.max() < 0.5 / 255 and np.asarray(images[k])[on].max() < 0.5 / 255:
+            return (f"views[{i}]: the fitted frame and the target are both black on every "
+                    f"counted pixel that shows the scene{at}")
+    return None
 
 
 @dataclass
@@ -48,6 +70,8 @@ class Fit:
     outliers: Outliers | None = None
     holdout: dict = field(default_factory=dict)
     holdout_images: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+    failure: str | None = None
 
     @property
     def scene(self) -> Scene:
@@ -89,7 +113,9 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
                     prior_weight=prior_weight)
     if isinstance(start, bool):
         start = initial_values(problem) if start else problem.params.start_values()
-    solution = solve(problem, solver, max_steps, start=start, progress=progress)
+    solve_from = lambda x: solve(problem, solver, max_steps, start=x, progress=progress)
+    solution, note = best_of_starts(problem, solve_from(start), start, solve_from)
+    notes = [note] if note else []
     images = fitted_images(problem, solution.state)
     found = None
     if solution.success and outliers:
@@ -99,8 +125,13 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
             problem = solution.problem
             images = fitted_images(problem, solution.state)
     # (a solve that did not converge is diagnosed where it stopped; profiles there say little)
+    failure = None if not solution.success else degenerate(problem, solution.state, images)
+    if failure:
+        solution = replace(solution, status="degenerate", success=False,
+                           stages=solution.stages + [failure])
     diagnosis = diagnose(solution, images=images, profile=profile and solution.success)
-    result = Fit(problem, solution, np.asarray(start), diagnosis, images, found)
+    result = Fit(problem, solution, np.asarray(start), diagnosis, images, found, notes=notes,
+                 failure=failure)
     for i, view in enumerate(scene.views):
         if view.holdout and view.target is not None:
             target = load_target(scene, i)

@@ -52,6 +52,9 @@ def load_object(values: dict, base: Path) -> Mesh:
             raise ObjectError(f"mesh = {ref!r}: not an .obj path and not a built-in shape; "
                             f"shapes: {', '.join(shapes.SHAPES)}")
         params = dict(values.get("params", {}))
+        if "material" in values and "material" in params:
+            raise ObjectError(f"material = {values['material']!r} and params.material = "
+                              f"{params['material']!r}: give the shape's material once (material)")
         if "material" in values:
             if "material" not in inspect.signature(shapes.SHAPES[ref]).parameters:
                 raise ObjectError(f"material: the built-in shape {ref!r} has its own materials; "
@@ -67,12 +70,14 @@ def _subdivided(m: Mesh, values: dict) -> Mesh:
     if "subdivide" in values and "max_edge" in values:
         raise ObjectError("subdivide and max_edge: give one of them")
     k = values.get("subdivide", 1)
+    what = f"subdivide = {k}"
     if "max_edge" in values:
         if not values["max_edge"] > 0:
             raise ObjectError(f"max_edge = {values['max_edge']}: must be > 0")
         k = count_for(m, values["max_edge"])
+        what = f"max_edge = {values['max_edge']:g} (splits each edge into {k:,})"
     try:
-        check_size(len(m.triangles) * k * k, f"subdivide = {k}")
+        check_size(len(m.triangles) * k * k, what)
     except MeshError as e:
         raise ObjectError(str(e)) from None
     return subdivide(m, k)

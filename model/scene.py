@@ -270,6 +270,11 @@ def loads_scene(text: str, base: Path = Path("."), name: str = "<scene>") -> Sce
         for k in ("weight", "exposure"):
             if k in extra and not extra[k] > 0:
                 raise SceneError(f"{where}.{k} = {extra[k]}: must be > 0")
+        if extra.get("exposure", 1.0) != 1.0 and extra.get("encoding", "display") != "linear":
+            raise SceneError(f"{where}.exposure = {extra['exposure']:g}: an exposure scales a "
+                             "linear target (encoding = \"linear\"); this view's target is "
+                             "displayed as it is (encoding = \"display\"), so leave exposure "
+                             "out or set encoding = \"linear\"")
         views.append(View(_camera({**cam, **v}, width, height, where), **files, **extra))
     if not views:
         views = [View(_camera(cam, width, height, f"{name}: camera"))]

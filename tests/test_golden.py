@@ -25,7 +25,7 @@ def example_fit(tmp_path_factory):
     d = tmp_path_factory.mktemp("fit")
     out, rep = d / "fitted.toml", d / "report.json"
     p = subprocess.run([sys.executable, "-m", "calib.cli", "fit", str(ROOT / "examples/thesis/fit.toml"),
-                        "-o", str(out), "--report", str(rep), "--quiet"], capture_output=True,
+                        "-o", str(out), "--report", str(rep)], capture_output=True,
                        text=True)
     assert p.returncode == 0, p.stderr
     return out, json.loads(rep.read_text()), p.stdout

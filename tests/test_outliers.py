@@ -95,7 +95,7 @@ def test_calib_fit_reports_and_leaves_out_the_painted_pixels(spot, capsys, monke
     for flag in (("--convergence-plot", str(tmp / "conv.png")), ("--keep-outliers",)):
         rep = tmp / f"report{len(flag)}.json"
         code = calib.cli.main(["fit", str(tmp / "fit.toml"), "--target", str(tmp / "painted.png"),
-                               "-o", str(tmp / "f.toml"), "--report", str(rep), "--quiet", *flag])
+                               "-o", str(tmp / "f.toml"), "--report", str(rep), *flag])
         out, err = capsys.readouterr()
         assert code == 0, err
         reports[flag] = (json.loads(rep.read_text()), out)

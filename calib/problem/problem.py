@@ -22,6 +22,7 @@ from model.scene import Scene, resolve_lighting
 
 from ..solve.programs import compiled
 from .batch import stack
+from .gauge import check_exposure_gauge
 from .params import Params, State, make_state, select
 from .residual import LOSSES, Spec, ViewData, prepare_view, rows
 from .targets import FitError, Target, load_target
@@ -160,12 +161,16 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
         raise FitError("the per-triangle reduction is exact only for the quadratic loss 'rgb', "
                        "Gouraud or flat shading and fixed exposures; use the full residual")
     reduce = exact if reduce is None else reduce
+    name = scene.path or "scene"
     for i in exposed:
         if scene.views[i].encoding != "linear":
-            raise FitError(f"views[{i}].exposure is free but views[{i}].encoding is "
+            raise FitError(f"{name}: views[{i}].exposure is free but views[{i}].encoding is "
                            "\"display\": an exposure applies to a linear target only")
     keep = generic_flags(params, state)
-    views, loaded = [], []
+    # weights are relative: scaled to mean 1 over the fitted views, so a one-view fit does not
+    # depend on its weight (the stopping rules compare costs with absolute tolerances)
+    mean_weight = float(np.mean([scene.views[i].weight for i in view_ids]))
+    views, loaded, shown = [], [], {}
     for k, i in enumerate(view_ids):
         view = scene.views[i]
         given = lambda xs: None if xs is None or k >= len(xs) else xs[k]
@@ -174,13 +179,17 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
         lighting = resolve_lighting(state.lighting, state.rig, cam.eye, cam.center)
         key = generic_key(lighting) if generic else lighting_key(lighting, keep)
         data = prepare_view(prepare(scene, i), cam.eye, cam.center, key, target,
-                            view.exposure, view.weight, i, i in exposed)
+                            view.exposure, view.weight / mean_weight, i, i in exposed)
         if len(data.sel) == 0:
-            raise FitError(f"views[{i}]: no counted pixel shows the scene (mask and geometry "
-                           "do not overlap)")
-        _check_saturation(np.asarray(data.target), i)
+            raise FitError(f"{name}: views[{i}]: no counted pixel shows the scene (mask and "
+                           "geometry do not overlap)")
+        check_saturation(np.asarray(data.target), i, target.source or name)
+        tris = np.asarray(data.geometry.frags.tri)[np.asarray(data.sel)]
+        shown[i] = [scene.mesh.material_names[m]
+                    for m in np.unique(scene.mesh.triangle_material[np.unique(tris)])]
         views.append(data)
         loaded.append(target)
+    check_exposure_gauge(scene, state, params, shown)
     prior_pair = None
     if prior is not None:
         mean = Params(prior, params.groups).start_values()
@@ -189,11 +198,21 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
                    prior_pair, grouped)
 
 
-def _check_saturation(y: np.ndarray, i: int) -> None:
-    saturated = float(np.mean((y >= 254.5 / 255) | (y <= 0.5 / 255)))
+def saturated_fraction(y: np.ndarray) -> float:
+    """The fraction of display values `y` (..., 3) at 0 or 1 (8-bit 0 or 255)."""
+    y = np.asarray(y)
+    return float(np.mean((y >= 254.5 / 255) | (y <= 0.5 / 255))) if y.size else 0.0
+
+
+def check_saturation(y: np.ndarray, i: int, where, exposure: float | None = None) -> None:
+    """FitError where the counted display values `y` (..., 3) of view i are all but
+    saturated, a FitWarning where half are; `exposure`: the fitted one, where it moved."""
+    saturated = saturated_fraction(y)
+    at = "" if exposure is None else f" at the fitted exposure {exposure:.4g}"
     if saturated >= SATURATED_ERROR:
-        raise FitError(f"views[{i}]: {saturated:.1%} of the target's channels on the scene "
-                       "are saturated (0 or 255): clamped colors carry no information")
+        raise FitError(f"{where}: views[{i}]: {saturated:.1%} of the target's channels on the "
+                       f"scene are saturated (0 or 255){at}: clamped colors carry no "
+                       "information")
     if saturated >= SATURATED_WARN:
-        warnings.warn(f"views[{i}]: {saturated:.1%} of the target's channels are saturated; "
-                      "those pixels constrain little", FitWarning, stacklevel=3)
+        warnings.warn(f"{where}: views[{i}]: {saturated:.1%} of the target's channels are "
+                      f"saturated{at}; those pixels constrain little", FitWarning, stacklevel=3)

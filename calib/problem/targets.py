@@ -79,6 +79,12 @@ def load_target(scene, i: int, given=None, mask=None) -> Target:
         except ValueError as e:
             raise FitError(str(e)) from None
         values = img.rgb
+        if view.encoding == "linear" and not img.floating and img.bits < 16:
+            raise FitError(f"{source}: an {img.bits}-bit image as a linear target "
+                           f"(views[{i}].encoding = \"linear\"): 8 bits cannot hold "
+                           "scene-referred radiance (an 8-bit file is a display image: an sRGB "
+                           "copy, a photo); give the 16-bit or float file, or encoding = "
+                           "\"display\"")
         opaque = None if img.alpha is None else img.alpha >= 1.0
         if opaque is not None and not opaque.any():
             raise FitError(f"{source}: every pixel of the RGBA target is transparent "
@@ -105,16 +111,29 @@ def load_mask(scene, i: int, given=None) -> np.ndarray | None:
     m = scene.views[i].mask if given is None else given
     if m is None:
         return None
+    where = f"{scene.path or 'scene'}: views[{i}].mask"
     if not isinstance(m, np.ndarray):
+        where = f"{m} (views[{i}].mask)"
         try:
-            m = read_image(m, scene.width, scene.height, "mask").rgb.max(axis=-1)
+            m = mask_of(read_image(m, scene.width, scene.height, "mask"))
         except ValueError as e:
             raise FitError(str(e)) from None
     m = np.asarray(m)
     if m.shape != (scene.height, scene.width):
-        raise FitError(f"views[{i}].mask: shape {m.shape}; expected "
-                          f"({scene.height}, {scene.width})")
+        raise FitError(f"{where}: shape {m.shape}; expected ({scene.height}, {scene.width})")
     m = m > 0
     if not m.any():
-        raise FitError(f"views[{i}].mask: the mask counts no pixel (every value is zero)")
+        raise FitError(f"{where}: the mask counts no pixel (every value is zero)")
     return m
+
+
+def mask_of(img) -> np.ndarray:
+    """(H, W) the counted pixels of a mask image (nonzero = counted): its gray or color
+    values; with an alpha channel, the alpha where the colors are one value everywhere (a
+    mask held in the alpha channel), else pixels both nonzero and not transparent."""
+    value = img.rgb.max(axis=-1)
+    if img.alpha is None:
+        return value
+    if np.ptp(img.rgb) == 0:
+        return img.alpha
+    return np.where(img.alpha > 0, value, 0.0)

@@ -31,7 +31,7 @@ At the fitted values v̂ the residual's Jacobian J (rows × n, in physical units
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.stats import chi2
@@ -48,7 +48,9 @@ class Diagnosis:
     singular_values of the column-scaled J; unidentified: [{"strength", "combination"}];
     no_effect: labels of values that change no counted pixel; flat: labels of values whose
     cost profile is flat within the noise; profiles: {label: {"shininess", "delta"}} the
-    profile along each free shininess (Δcost/σ² on all pixels); views: per-view image errors."""
+    profile along each free shininess (Δcost/σ² on all pixels); views: per-view image errors;
+    at_bound: labels of values on a bound with no standard error (a perfect fit, or a value
+    the cost pushes past its range), never called identified."""
 
     labels: list
     values: np.ndarray
@@ -64,6 +66,7 @@ class Diagnosis:
     views: list
     flat: list
     profiles: dict
+    at_bound: list = field(default_factory=list)
 
 
 def identifiability(J: np.ndarray, labels: list, rtol: float = 1e-6):
@@ -179,6 +182,9 @@ def diagnose(result, rtol: float = 1e-6, images=None, profile: bool = True) -> "
                                      labels)
     bounds = np.array(problem.params.bounds())
     lo, hi = np.maximum(lo, bounds[:, 0]), np.minimum(hi, bounds[:, 1])
+    stuck = identified & at_bound(result.values, bounds) & ~(se > 1e-12 * np.maximum(
+        1.0, np.abs(result.values)))
+    identified &= ~stuck
     se[~identified] = np.nan
     lo[~identified], hi[~identified] = np.nan, np.nan
     views = []
@@ -188,4 +194,13 @@ def diagnose(result, rtol: float = 1e-6, images=None, profile: bool = True) -> "
             covered = np.asarray(problem.views[i].geometry.frags.coverage())
             views.append(image_errors(img, target, problem.targets[i].counted, covered))
     return Diagnosis(labels, result.values, se, lo, hi, identified, s, combos, dead,
-                     float(sigma2), dof, views, flat, profs)
+                     float(sigma2), dof, views, flat, profs,
+                     [labels[j] for j in np.flatnonzero(stuck)])
+
+
+def at_bound(values: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """(n,) bool: values on a finite bound of theirs (bounds (n, 2)), to 1e-9 of the range."""
+    span = np.where(np.isfinite(bounds).all(axis=1), bounds[:, 1] - bounds[:, 0], 1.0)
+    tol = 1e-9 * np.maximum(span, 1.0)
+    with np.errstate(invalid="ignore"):
+        return (np.abs(values - bounds[:, 0]) <= tol) | (np.abs(values - bounds[:, 1]) <= tol)

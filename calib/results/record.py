@@ -89,9 +89,13 @@ def report(fit) -> dict:
         "image_errors": summary(d.views),
         "views": [{"view": i, **e} for i, e in zip(problem.view_ids, d.views)],
         "holdout": [{"view": i, **e} for i, e in fit.holdout.items()],
+        "notes": list(fit.notes),
+        "at_bound": list(d.at_bound),
     }
     if fit.holdout:
         rep["holdout_errors"] = summary(list(fit.holdout.values()))
+    if fit.failure:
+        rep["solver"]["failure"] = fit.failure
     if fit.outliers is not None:
         o = fit.outliers
         rep["outliers"] = {"pixels": o.pixels, "fraction": o.fraction,
@@ -135,6 +139,9 @@ def fitted_scene_text(fit, out_path) -> str:
         for k in ("target", "mask"):
             if k in view:
                 view[k] = rebase(view[k])
+    for i, target in zip(fit.problem.view_ids, fit.problem.targets):   # the targets fitted
+        if target.source is not None and doc.get("views"):
+            doc["views"][i]["target"] = rebase(Path(target.source).resolve())
     rep = report(fit)
     nan = lambda v: [float("nan") if x is None else x for x in v]
     doc["fit"] = {"schema": SCHEMA, "toolkit": __version__, "date": rep["date"],

@@ -27,7 +27,8 @@ def check_outputs(outputs: dict, inputs) -> None:
     """The one place that decides what a command may write: OutputError when an output (option
     -> Path, None = not asked for) is an existing folder, a block device or socket, one of the
     command's `inputs` (the scene, its meshes, targets and masks: by file identity, so links
-    and other spellings count), or the same file as another output. Nothing is written here."""
+    and other spellings count), the same file as another output, or in a folder that does not
+    exist or cannot be written. Nothing is written here."""
     ins = {}
     for p in inputs:
         if p is not None:
@@ -42,6 +43,12 @@ def check_outputs(outputs: dict, inputs) -> None:
         if path.exists() and (path.is_block_device() or path.is_socket()):
             raise OutputError(f"{option} {path}: is a {'block device' if path.is_block_device() else 'socket'}; "
                               "give a regular file (or a pipe, or a character device)")
+        folder = path.parent if str(path.parent) else Path(".")
+        if not folder.is_dir():
+            raise OutputError(f"{option} {path}: the folder {folder} does not exist; create it "
+                              "first (nothing was run)")
+        if not os.access(folder, os.W_OK | os.X_OK) and not path.exists():
+            raise OutputError(f"{option} {path}: the folder {folder} is not writable")
         key = _identity(path)
         if key in ins:
             raise OutputError(f"{option} {path}: is an input of this command ({ins[key]}); "
@@ -105,13 +112,15 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 @dataclass(frozen=True)
 class Image:
-    """An image file's pixels: rgb (H, W, 3) float64 (8- and 16-bit integers scaled to
-    [0, 1], floats as stored), alpha (H, W) float64 in [0, 1] or None, and whether the file
-    holds floats (which may be scene-referred values above 1)."""
+    """An image file's pixels: rgb (H, W, 3) float64 (1-, 8- and 16-bit integers scaled to
+    [0, 1], floats as stored), alpha (H, W) float64 in [0, 1] or None, whether the file
+    holds floats (which may be scene-referred values above 1), and its bits per channel (1,
+    8, 16, or 32 and 64 for floats)."""
 
     rgb: np.ndarray
     alpha: np.ndarray | None
     floating: bool
+    bits: int = 8
 
 
 def _png_bit_depth(head: bytes) -> int | None:
@@ -178,13 +187,16 @@ def read_image(path, width: int, height: int, what: str = "target") -> Image:
         raise ValueError(f"{path}: cannot read the {what} image: not an image file imageio "
                          f"or pypng can decode ({type(e).__name__})") from None
     floating = img.dtype.kind == "f"
-    if img.dtype.kind in "ui" and img.dtype.itemsize <= 2:
+    bits = 1 if img.dtype == bool else 8 * img.dtype.itemsize
+    if img.dtype == bool:                          # a 1-bit image (Pillow's mode "1")
+        img = img.astype(np.float64)
+    elif img.dtype.kind in "ui" and img.dtype.itemsize <= 2:
         img = img / float(np.iinfo(img.dtype).max)
     elif floating:
         img = img.astype(np.float64)
     else:
-        raise ValueError(f"{path}: {what} image has pixel type {img.dtype}; expected 8- or "
-                         "16-bit integers or floats")
+        raise ValueError(f"{path}: {what} image has pixel type {img.dtype}; expected 1-, 8- "
+                         "or 16-bit integers or floats")
     if img.ndim == 2:
         img = img[..., None]
     if img.ndim != 3 or img.shape[2] not in (1, 2, 3, 4):
@@ -196,9 +208,9 @@ def read_image(path, width: int, height: int, what: str = "target") -> Image:
     if not np.all(np.isfinite(img)):
         raise ValueError(f"{path}: {what} image holds non-finite values (NaN or inf)")
     channels = img.shape[2]
-    if channels == 2:
+    if channels == 2 and what != "mask":
         raise ValueError(f"{path}: {what} image has 2 channels (gray and alpha); expected RGB, "
                          "RGBA or gray")
-    rgb = np.repeat(img, 3, axis=2) if channels == 1 else img[..., :3]
-    alpha = img[..., 3] if channels == 4 else None
-    return Image(rgb, alpha, floating)
+    rgb = np.repeat(img[..., :1], 3, axis=2) if channels <= 2 else img[..., :3]
+    alpha = img[..., -1] if channels in (2, 4) else None
+    return Image(rgb, alpha, floating, bits)
