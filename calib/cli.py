@@ -139,10 +139,8 @@ def _solver_line(sol) -> str:
     if len(sol.stages) == 1:
         return (f"solver {sol.solver}: {_SAID.get(sol.status, sol.status)} after {sol.steps} "
                 f"steps; {times}")
-    return (f"solver {sol.solver}: {_SAID.get(sol.status, sol.status)} after {sol.steps} steps "
-            f"in all; {times}\n  stages: " + "; ".join(
-                " ".join(_SAID.get(w.rstrip(":;,"), w) for w in st.split(" "))
-                for st in sol.stages))
+    said = [" ".join(_SAID.get(w, w) for w in st.split(" ")) for st in sol.stages]
+    return f"solver {'; then '.join(said)} ({sol.steps} steps in all); {times}"
 
 
 def _errors(e: dict) -> str:

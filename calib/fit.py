@@ -45,13 +45,13 @@ def degenerate(problem: Problem, state: State, images) -> str | None:
         shown = target.display(exposure)[on]
         saturated = saturated_fraction(shown)
         at = f" at the fitted exposure {exposure:.4g}" if target.encoding == "linear" else ""
+        if shown.max() < 0.5 / 255 and np.asarray(images[k])[on].max() < 0.5 / 255:
+            return (f"views[{i}]: the fitted frame and the target are both black on every "
+                    f"counted pixel that shows the scene{at}")
         if saturated >= SATURATED_ERROR:
             return (f"views[{i}]: {saturated:.1%} of the target's counted channels are "
                     f"saturated (0 or 255){at}: a clamped target matches a clamped frame for "
                     "free, so the values say nothing")
-        if shown.max() < 0.5 / 255 and np.asarray(images[k])[on].max() < 0.5 / 255:
-            return (f"views[{i}]: the fitted frame and the target are both black on every "
-                    f"counted pixel that shows the scene{at}")
     return None
 
 

@@ -69,6 +69,51 @@ def small_fit(tmp_path):
 
 
 @pytest.fixture
+def job(tmp_path, capsys, monkeypatch):
+    """A small valid job on disk (scene.toml, target.png) and `run(*argv)` -> (exit code,
+    stderr lines), with the contract checked on the way: no traceback, and on failure one
+    line, nothing written, every input unchanged."""
+    import hashlib
+
+    import tomli_w
+
+    import calib.cli
+    from calib.tables.io import write_png
+    from examples.scenes import doc, scene
+    from model import render, to_uint8
+
+    monkeypatch.setenv("CALIB_CACHE", "off")        # main() leaves the cache conftest.py set
+    d = doc("highlight")
+    d["viewport"] = {"width": 24, "height": 24}
+    write_png(tmp_path / "target.png", to_uint8(render(scene(d))))
+    d["views"] = [{"target": "target.png"}]
+    (tmp_path / "scene.toml").write_text(tomli_w.dumps(d))
+
+    def digest():
+        return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
+                for p in tmp_path.iterdir() if p.is_file()}
+
+    def run(*argv, edit=None, ok=False):
+        if edit is not None:
+            changed = doc("highlight") | {"viewport": {"width": 24, "height": 24},
+                                          "views": [{"target": "target.png"}]}
+            edit(changed)
+            text = changed if isinstance(changed, str) else tomli_w.dumps(changed)
+            (tmp_path / "scene.toml").write_text(text)
+        before = digest()
+        code = calib.cli.main([str(a) for a in argv])
+        err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+        assert not any("Traceback" in line for line in err), err
+        if not ok:
+            assert code != 0 and len(err) == 1, (code, err)
+            assert digest() == before, "a failed command changed or wrote a file"
+        return code, err
+
+    run.dir = tmp_path
+    return run
+
+
+@pytest.fixture
 def notebook(tmp_path, monkeypatch):
     """`notebook(name)` executes notebooks/<name> top to bottom in a python3 kernel with
     notebooks/ as its working directory, given the session's compilation cache first (a cell

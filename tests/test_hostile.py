@@ -31,12 +31,14 @@ from model import render, to_uint8
 EXAMPLES = 80
 BASE = doc("highlight")
 BASE["viewport"] = {"width": 24, "height": 24}
-BASE["views"] = [{"target": "target.png"}]
+BASE["views"] = [{"target": "target.png", "mask": "target.png", "weight": 1.0,
+                  "exposure": 1.0, "encoding": "display"}]
 
 HOSTILE_VALUES = st.sampled_from([
     "x", "", True, [], {}, [1, 2], [0.5] * 7, -1, 0, 1e308, -1e308, 1e40, 3.0e38, 1e-320,
     math.nan, math.inf, -math.inf, 2 ** 63, 200000, "scene.toml", "target.png", "../x.obj",
-    {"a": 1}, [[1, 2, 3]], 129.0, 95.0, 180.0, -0.1])
+    {"a": 1}, [[1, 2, 3]], 129.0, 95.0, 180.0, -0.1, "linear", "display", "phong", 2.0,
+    1e-20, 1e-9])
 COMMANDS = st.sampled_from(["render", "fit", "export"])
 ARGUMENTS = st.sampled_from([
     [], ["--view", "3"], ["--view", "-1"], ["--max-steps", "-5"], ["--max-steps", "x"],
@@ -44,7 +46,8 @@ ARGUMENTS = st.sampled_from([
     ["--free", "lights[0].spot_cutoff"], ["--free", "views[0].exposure"],
     ["--free", "lights[9].diffuse"], ["--free", "materials.paint.diffuse", "--tie", "materials.*.*"],
     ["--loss", "huber"], ["--solver", "newton"], ["--format", "xml"], ["--target", "scene.toml"],
-    ["--full"], ["--float32"]])
+    ["--full"], ["--float32"], ["--free", "views[*].exposure", "--free", "materials.*.*"],
+    ["--backend", "opengl"]])
 OUTPUTS = st.sampled_from(["out", "scene.toml", "target.png", ".", "sub/out", "o" * 240])
 
 
@@ -79,9 +82,11 @@ def mutated_doc(draw):
 @st.composite
 def target_bytes(draw, good: bytes):
     kind = draw(st.sampled_from(["good", "good", "empty", "truncated", "small", "rgba0",
-                                 "text"]))
+                                 "text", "jpeg", "bits1", "bits16", "alpha_mask"]))
     if kind == "good":
         return good
+    if kind in ("jpeg", "bits1", "bits16", "alpha_mask"):
+        return _encoded(iio.imread(good), kind)
     if kind == "empty":
         return b""
     if kind == "truncated":
@@ -92,6 +97,29 @@ def target_bytes(draw, good: bytes):
         return iio.imwrite("<bytes>", np.zeros((4, 4, 3), np.uint8), extension=".png")
     rgba = np.zeros((24, 24, 4), np.uint8)  # every pixel transparent
     return iio.imwrite("<bytes>", rgba, extension=".png")
+
+
+def _encoded(img: np.ndarray, kind: str) -> bytes:
+    """The image as a lossy JPEG, a 1-bit PNG, a 16-bit PNG or black RGB with it as alpha."""
+    import io
+
+    import png
+    from PIL import Image
+
+    buf = io.BytesIO()
+    if kind == "jpeg":
+        Image.fromarray(img).save(buf, "JPEG", quality=80)
+    elif kind == "bits1":
+        Image.fromarray(img.max(axis=-1) > 40).convert("1").save(buf, "PNG")
+    elif kind == "alpha_mask":
+        rgba = np.zeros(img.shape[:2] + (4,), np.uint8)
+        rgba[..., 3] = img.max(axis=-1)
+        Image.fromarray(rgba, "RGBA").save(buf, "PNG")
+    else:
+        h, w, _ = img.shape
+        png.Writer(w, h, greyscale=False, bitdepth=16).write(
+            buf, (img.astype(np.uint16) * 257).reshape(h, -1))
+    return buf.getvalue()
 
 
 def _snapshot(folder):

@@ -199,8 +199,9 @@ def diagnose(result, rtol: float = 1e-6, images=None, profile: bool = True) -> "
 
 
 def at_bound(values: np.ndarray, bounds: np.ndarray) -> np.ndarray:
-    """(n,) bool: values on a finite bound of theirs (bounds (n, 2)), to 1e-9 of the range."""
+    """(n,) bool: values on a finite bound of theirs (bounds (n, 2)), to 1e-6 of the range
+    (a GL value is float32)."""
     span = np.where(np.isfinite(bounds).all(axis=1), bounds[:, 1] - bounds[:, 0], 1.0)
-    tol = 1e-9 * np.maximum(span, 1.0)
+    tol = 1e-6 * np.maximum(span, 1.0)
     with np.errstate(invalid="ignore"):
         return (np.abs(values - bounds[:, 0]) <= tol) | (np.abs(values - bounds[:, 1]) <= tol)
