@@ -2,7 +2,7 @@
 
     calib render SCENE.toml -o OUT.png [--view N] [--backend model|opengl]
     calib fit SCENE.toml [--target IMG.png] [--free PATTERN]... [--tie PATTERN]... -o FITTED.toml [--report REPORT.json]
-    calib export SCENE.toml --format c|toml|json|csv|md -o FILE [--force]
+    calib export SCENE.toml --format c|toml|json|csv|md -o FILE [--force] [--strict]
 
 Every expected failure (a bad scene, target, pattern or output) is one line on stderr naming
 the file and key, exit status 2; an unexpected one is one line too, exit status 1, with the
@@ -78,7 +78,8 @@ def cmd_export(args) -> int:
     from .tables.io import check_outputs
 
     check_outputs({"-o": args.output}, load_scene(args.scene).inputs)
-    path = export(args.scene, args.format, args.output, force=args.force, view=args.view)
+    path = export(args.scene, args.format, args.output, force=args.force, view=args.view,
+                  strict=args.strict)
     print(f"wrote {path} ({args.format} parameter table of {args.scene}, view {args.view})")
     return 0
 
@@ -268,6 +269,9 @@ def parser() -> argparse.ArgumentParser:
     e.add_argument("--force", action="store_true", help="replace an existing output file")
     e.add_argument("--view", type=int, default=0,
                    help="the view whose rig lights are exported (default 0)")
+    e.add_argument("--strict", action="store_true",
+                   help="refuse (exit 2, nothing written) a table with a value the images "
+                        "cannot fix; without it such values are exported marked")
     e.set_defaults(run=cmd_export)
     return p
 

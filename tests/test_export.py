@@ -18,18 +18,10 @@ from calib.tables.io import OutputError
 from model.fields import FIELDS
 from model import load_scene, render, to_uint8
 
+from export_data import SCENE, run_calib as _calib, write_scene as _write_scene
+
 C_DIR = Path(__file__).with_name("c")
 
-DATA = Path(__file__).with_name("data") / "export"
-SCENE = (DATA / "fitted.toml").read_text()   # what the file says it is, in its comments
-
-
-def _write_scene(folder: Path, text: str = SCENE, name: str = "fitted.toml") -> Path:
-    """The fitted scene (or `text`) as folder/name, beside its mesh panels.obj."""
-    (folder / "panels.obj").write_bytes((DATA / "panels.obj").read_bytes())
-    path = folder / name
-    path.write_text(text)
-    return path
 
 
 def _bits(x) -> np.ndarray:
@@ -230,10 +222,15 @@ def test_markdown_shows_values_and_uncertainties(tmp_path):
     scene_path = _write_scene(tmp_path)
     text = export(scene_path, "md", tmp_path / "table.md").read_text()
     assert "## Materials" in text and "## Lights" in text and "## Light model" in text
-    assert "| steel-beam | 0.3 0.1 0.1 1.0 | 0.6 0.15 0.1 1.0 | 0.001 0.0015 n.i. – |" in text
-    assert "| panel (back) |" in text and "status successful" in text and "ssim 0.998" in text
+    assert ("| steel-beam | diffuse_b | 0.3 0.1 0.1 1.0 | 0.6 0.15 0.1 1.0 | 0.001 0.0015 n.i. – "
+            "| [0.598, 0.602] [0.147, 0.153] n.i. – |") in text
+    assert "| panel (back) |  |" in text and "status successful" in text
+    assert ("image errors: RMSE (of 255) 0.41, mean ΔE00 0.2, 95th percentile ΔE00 0.6, "
+            "SSIM 0.998") in text
+    assert "rmse_255" not in text and "delta_e" not in text
     header = next(line for line in text.splitlines() if line.startswith("| name | enabled"))
-    assert "| spot_cutoff | ± |" in header
+    assert "| spot_cutoff | ± | 95% interval |" in header
+    assert "| 40.0 | 0.25 | [39.5, 40.5] |" in text
 
 
 def test_scene_without_fit_exports_values_only(tmp_path):
@@ -317,15 +314,6 @@ def test_read_only_folder_is_a_clear_error(tmp_path, monkeypatch):
         assert not list(ro.iterdir())
     finally:
         ro.chmod(0o755)
-
-
-def _calib(capsys, monkeypatch, *args) -> tuple[int, str]:
-    """`calib ARGS` in this process (its programs in the session cache of conftest.py)."""
-    import calib.cli
-
-    monkeypatch.setenv("CALIB_CACHE", "off")  # main() leaves the cache conftest.py set
-    code = calib.cli.main([str(a) for a in args])
-    return code, capsys.readouterr().err
 
 
 def test_cli_existing_file_needs_force(tmp_path, capsys, monkeypatch):

@@ -16,6 +16,20 @@ from ..problem.color import delta_e_2000_srgb
 from ..solve.programs import compiled
 
 KEYS = ("rmse_255", "delta_e_mean", "delta_e_p95", "ssim", "saturated_target", "saturated_fit")
+LABELS = {"rmse_255": "RMSE (of 255)", "delta_e_mean": "mean ΔE00",
+          "delta_e_p95": "95th percentile ΔE00", "ssim": "SSIM",
+          "saturated_target": "saturated target channels",
+          "saturated_fit": "saturated fit channels", "pixels": "counted pixels"}
+"""What a person calls each image error (tables and pictures print these, not the keys)."""
+FRACTIONS = ("saturated_target", "saturated_fit")   # printed as percentages
+
+
+def error_text(errors: dict) -> str:
+    """"RMSE (of 255) 0.41, mean ΔE00 0.2, …, saturated target channels 1.5%": the image
+    errors of a fit record by their names (a key without one as it is)."""
+    return ", ".join(f"{LABELS.get(k, k)} {v:.2%}" if k in FRACTIONS and isinstance(v, float)
+                     else f"{LABELS.get(k, k)} {v:.4g}" if isinstance(v, (int, float))
+                     else f"{LABELS.get(k, k)} {v}" for k, v in errors.items())
 
 
 def _delta_e(_, pred, target) -> jax.Array:

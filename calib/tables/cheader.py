@@ -14,10 +14,12 @@ material and "steel_back"), is an ExportError naming both.
 from __future__ import annotations
 
 import re
+import textwrap
 
 from model.fields import FIELDS, MAX_LIGHTS
 
 from .export import ExportError, cell_texts
+from .identified import MEANING, marks, unidentified_values
 
 _GL_PREFIX = re.compile(r"(GL|GLU|GLX)(_|$)")
 _OWN = ("CALIB_MAYBE_UNUSED", "calib_material", "calib_apply_material", "calib_apply_lights")
@@ -56,16 +58,27 @@ def _claim(idents: dict, ident: str, owner: str) -> str:
     return ident
 
 
-def _c_decls(prefix: str, vals: dict, fields, owner: str, idents: dict) -> list[str]:
-    """`static const GLfloat PREFIX_FIELD[n] = {...};` for each numeric GL field of `vals`."""
+def _not_identified(cols: list[str], f) -> str:
+    """The comment that ends the declaration of a value the images cannot fix."""
+    which = ", ".join(c[len(f.name) + 1:] for c in cols) if f.components else ""
+    return (f" /* NOT IDENTIFIED{f' ({which})' if which else ''}: the images cannot fix "
+            "this; prefer your preset's value */")
+
+
+def _c_decls(prefix: str, vals: dict, fields, owner: str, idents: dict,
+             marked: dict | None = None) -> list[str]:
+    """`static const GLfloat PREFIX_FIELD[n] = {...};` for each numeric GL field of `vals`,
+    the line ending in a NOT IDENTIFIED comment for a field in `marked` (calib.tables.
+    identified.marks)."""
     out = []
     for f in fields:
         if f.gl is None or not f.numeric or f.name not in vals:
             continue
         ident = _claim(idents, f"{prefix}_{f.name.upper()}", owner)
         lits = [c + "f" for c in cell_texts(vals[f.name], f)]
-        out.append(f"static const GLfloat {ident}[{f.size}] = {{ {', '.join(lits)} }};"
-                   if f.components else f"static const GLfloat {ident} = {lits[0]};")
+        out.append((f"static const GLfloat {ident}[{f.size}] = {{ {', '.join(lits)} }};"
+                    if f.components else f"static const GLfloat {ident} = {lits[0]};")
+                   + (_not_identified(marked[f.name], f) if marked and f.name in marked else ""))
     return out
 
 
@@ -105,11 +118,13 @@ def to_c(table: dict, guard: str = "CALIB_PARAMETERS_H") -> str:
     for name, m in mats.items():
         n, owner = names[name], f"material {name!r}"
         enum.append(_claim(idents, f"CALIB_{n}", owner))
-        decls += _c_decls(n, m, mfields, owner, idents)
+        decls += _c_decls(n, m, mfields, owner, idents,
+                          marks(table, "material", f"materials.{name}", m))
         if "back" not in m:
             body = _c_calls("glMaterial", "face", n, m, mfields)
         else:
-            decls += _c_decls(f"{n}_BACK", m["back"], mfields, owner, idents)
+            decls += _c_decls(f"{n}_BACK", m["back"], mfields, owner, idents,
+                              marks(table, "back_material", f"materials.{name}.back", m["back"]))
             body = ["if (face != GL_BACK) {", *_block(_c_calls("glMaterial", "GL_FRONT", n, m,
                                                                mfields)),
                     "}", "if (face != GL_FRONT) {",
@@ -119,7 +134,8 @@ def to_c(table: dict, guard: str = "CALIB_PARAMETERS_H") -> str:
 
     lm = table["light_model"]
     decls += ["", "/* Light model and lights. */"]
-    decls += _c_decls("CALIB_LIGHT_MODEL", lm, FIELDS["light_model"], "the light model", idents)
+    decls += _c_decls("CALIB_LIGHT_MODEL", lm, FIELDS["light_model"], "the light model", idents,
+                      marks(table, "light_model", "light_model", lm))
     body = ["glEnable(GL_LIGHTING);",
             *_c_calls("glLightModel", None, "CALIB_LIGHT_MODEL", lm, FIELDS["light_model"])]
     eye = []
@@ -131,7 +147,8 @@ def to_c(table: dict, guard: str = "CALIB_PARAMETERS_H") -> str:
             body.append(f"glDisable({gl});")
             continue
         light = lights[i]
-        decls += _c_decls(prefix, light, FIELDS["light"], gl, idents)
+        decls += _c_decls(prefix, light, FIELDS["light"], gl, idents,
+                          marks(table, "light", light["path"], light))
         body += [f"/* {gl}: {_comment(light['path'])}, {light['frame']} frame */",
                  f"{'glEnable' if light['enabled'] else 'glDisable'}({gl});",
                  *_c_calls("glLight", gl, prefix, light, params)]
@@ -152,6 +169,11 @@ def to_c(table: dict, guard: str = "CALIB_PARAMETERS_H") -> str:
     if fit is not None:
         about.append(f"Fitted from {fit.get('scene', '?')}: status {fit.get('status', '?')}, "
                      f"{fit.get('steps', '?')} steps, loss {fit.get('loss', '?')}.")
+    found = unidentified_values(table)
+    if found:
+        about += ["", "NOT IDENTIFIED (each such declaration ends in a comment saying so):",
+                  *[f"  {v}" for v in found], *textwrap.wrap(MEANING[0].upper() + MEANING[1:]
+                                                             + ".", 86)]
     about += [
         "",
         "calib_apply_material(face, CALIB_<NAME>) replaces the thesis' switch (seed, section",

@@ -23,15 +23,13 @@ import tomli_w
 
 from model.fields import FIELDS, Field
 
-from ..problem.paths import Pattern
+from .identified import MEANING, ROW_KIND, marks, uncertainty, unidentified_values
 from .io import OutputError, atomic_write
 from .numbers import f32_float, f32_repr
 from .presets import TableError
 from .table import SCHEMA, build_table, load_table  # noqa: F401  (re-exported)
 
 FORMATS = ("c", "toml", "json", "csv", "md")
-_ROW_KIND = {"light_model": "light_model", "material": "material", "back_material": "material",
-             "rig": "rig", "light": "light"}
 
 
 class ExportError(TableError):
@@ -64,37 +62,37 @@ def _rows(table: dict) -> list[tuple[str, str, str, dict]]:
     return rows
 
 
-def _uncertainty(table: dict, path: str, f: Field) -> tuple[list, list] | None:
-    """(stderr, identified) per component of `f` at `path` (None where the fit has no value),
-    from the first parameter entry whose path or pattern matches; None when none does."""
-    for key, entry in table.get("parameters", {}).items():
-        if Pattern(key).matches(path) and "stderr" in entry:
-            pad = [None] * max(f.size - len(entry["stderr"]), 0)
-            return (list(entry["stderr"]) + pad,
-                    list(entry.get("identified", [True] * len(entry["stderr"]))) + pad)
-    return None
-
-
 def _err(x, identified) -> str:
     return "–" if x is None else (f"{float(x):.2g}" if identified else "n.i.")
 
 
+def _interval(lo, hi, identified) -> str:
+    return "–" if identified is None else (f"[{lo:.4g}, {hi:.4g}]" if identified and lo is not None
+                                           and hi is not None else "n.i.")
+
+
 def _columns(table: dict, rows) -> tuple[list[dict], list[str]]:
-    """Flat cells per row (values and `_stderr` columns) and the ordered column names."""
+    """Flat cells per row (values, `_stderr` columns, the `unidentified` columns) and the
+    ordered column names (`unidentified` only where a value is not identified)."""
     order, out = ["kind", "name", "path"], []
     for kind, name, path, vals in rows:
         cells = {"kind": kind, "name": name, "path": path}
-        for f in FIELDS[_ROW_KIND[kind]]:
+        for f in FIELDS[ROW_KIND[kind]]:
             if f.name not in vals:
                 continue
-            unc = _uncertainty(table, f"{path}.{f.name}", f)
+            unc = uncertainty(table, f"{path}.{f.name}", f)
             for i, (col, cell) in enumerate(zip(f.columns(), cell_texts(vals[f.name], f))):
                 cells[col] = cell
-                if unc is not None and unc[0][i] is not None:
-                    cells[f"{col}_stderr"] = repr(float(unc[0][i]))
+                if unc is not None and unc["stderr"][i] is not None:
+                    cells[f"{col}_stderr"] = repr(float(unc["stderr"][i]))
+        cols = [c for cs in marks(table, kind, path, vals).values() for c in cs]
+        if cols:
+            cells["unidentified"] = " ".join(cols)
         out.append(cells)
+    if any("unidentified" in cells for cells in out):
+        order.append("unidentified")
     for kind in dict.fromkeys(r[0] for r in rows):
-        for f in FIELDS[_ROW_KIND[kind]]:
+        for f in FIELDS[ROW_KIND[kind]]:
             for col in f.columns():
                 order += [c for c in (col, f"{col}_stderr") if c not in order
                           and any(c in cells for cells in out)]
@@ -117,9 +115,34 @@ _MD_SECTIONS = (("Materials", ("material", "back_material")), ("Lights", ("light
                 ("Light model", ("light_model",)), ("Rig", ("rig",)))
 
 
+def _md_section(table: dict, sel, fields) -> list[list[str]]:
+    """Header and rows of one Markdown table: name, the columns the images cannot fix, then
+    per field its value, "±" (standard errors) and "95% interval" (columns no row fills are
+    dropped by the caller)."""
+    header = ["name", "not identified"] + [h for f in fields
+                                           for h in (f.name, "±", "95% interval")]
+    lines = []
+    for kind, name, path, vals in sel:
+        line = [f"{name} (back)" if kind == "back_material" else
+                f"{name} ({vals['path']})" if kind == "light" else name,
+                " ".join(c for cs in marks(table, kind, path, vals).values() for c in cs)]
+        for f in fields:       # a value column, its ± and interval columns (empty unless fitted)
+            unc = uncertainty(table, f"{path}.{f.name}", f)
+            line.append(" ".join(cell_texts(vals[f.name], f)) if f.name in vals else "")
+            line += ["", ""] if unc is None else [
+                " ".join(map(_err, unc["stderr"], unc["identified"])),
+                " ".join(map(_interval, unc["ci_low"], unc["ci_high"], unc["identified"]))]
+        lines.append([c.replace("|", "\\|") for c in line])
+    return [header, *lines]
+
+
 def to_md(table: dict) -> str:
-    """Markdown: provenance and fit quality, then one table per kind of state; a vector is one
-    "r g b a" cell, and a fitted constant gets a "±" column of standard errors."""
+    """Markdown: provenance and fit quality (the image errors by their names), then one table
+    per kind of state; a vector is one "r g b a" cell; a fitted constant gets a "±" column of
+    standard errors and a "95% interval" column, and a row with values the images cannot fix
+    a "not identified" column naming them."""
+    from ..results.errors import error_text
+
     src, fit = table["source"], table.get("fit")
     out = [f"# Parameter table: `{src['scene']}`", "",
            f"- exported by calib {src['toolkit']} on {src['exported']}, view {src['view']}, "
@@ -128,28 +151,26 @@ def to_md(table: dict) -> str:
         out.append(f"- fit of `{fit.get('scene', '?')}` by calib {fit.get('toolkit', '?')} on "
                    f"{fit.get('date', '?')}: status {fit.get('status', '?')}, "
                    f"{fit.get('steps', '?')} steps, loss {fit.get('loss', '?')}")
-        errors = ", ".join(f"{k} {v:.4g}" if isinstance(v, (int, float)) else f"{k} {v}"
-                           for k, v in fit.get("image_errors", {}).items())
-        out += [f"- image errors: {errors}"] if errors else []
+        for key, what in (("image_errors", "image errors"),
+                          ("holdout_errors", "held-out image errors")):
+            if fit.get(key):
+                out.append(f"- {what}: {error_text(fit[key])}")
         out += [f"- target `{t.get('path')}` sha256 `{t.get('sha256')}`"
                 for t in fit.get("targets", [])]
-        out.append("- ± is one standard error per component; n.i.: not identified by the images")
+        out.append("- ± is one standard error per component, and the 95% interval is the "
+                   "fit's; n.i.: not identified by the images, –: not fitted")
+    found = unidentified_values(table)
+    if found:
+        out.append(f"- **{len(found)} row(s) hold values the images cannot fix** (the "
+                   f"\"not identified\" column): {MEANING}")
     rows = _rows(table)
     for title, kinds in _MD_SECTIONS:
         sel = [r for r in rows if r[0] in kinds]
         if not sel:
             continue
-        fields = FIELDS[_ROW_KIND[kinds[0]]]
-        header, lines = ["name"] + [h for f in fields for h in (f.name, "±")], []
-        for kind, name, path, vals in sel:
-            line = [f"{name} (back)" if kind == "back_material" else
-                    f"{name} ({vals['path']})" if kind == "light" else name]
-            for f in fields:         # a value column, then its ± column (empty unless fitted)
-                unc = _uncertainty(table, f"{path}.{f.name}", f)
-                line.append(" ".join(cell_texts(vals[f.name], f)) if f.name in vals else "")
-                line.append("" if unc is None else " ".join(map(_err, *unc)))
-            lines.append([c.replace("|", "\\|") for c in line])
-        keep = [i for i in range(len(header)) if header[i] != "±"
+        header, *lines = _md_section(table, sel, FIELDS[ROW_KIND[kinds[0]]])
+        keep = [i for i in range(len(header)) if header[i] not in ("±", "95% interval",
+                                                                 "not identified")
                 or any(line[i] for line in lines)]
         out += ["", f"## {title}", "", *("| " + " | ".join(r[i] for i in keep) + " |"
                                           for r in [header, ["---"] * len(header)] + lines)]
@@ -205,15 +226,25 @@ def guard_for(output) -> str:
     return f"CALIB_{g}" if g else "CALIB_PARAMETERS_H"
 
 
-def export(scene_path, fmt: str, output, force: bool = False, view: int = 0) -> Path:
+def export(scene_path, fmt: str, output, force: bool = False, view: int = 0,
+           strict: bool = False) -> Path:
     """Write scene file `scene_path` as a `fmt` table to `output`, atomically; an existing
-    `output` is replaced only with `force` (else OutputError, the old file untouched)."""
+    `output` is replaced only with `force` (else OutputError, the old file untouched). With
+    `strict`, a table holding a value the images cannot fix is an ExportError naming them,
+    and nothing is written."""
     output = Path(output)
     if fmt not in FORMATS:
         raise ExportError(f"unknown format {fmt!r}; valid formats: {', '.join(FORMATS)}")
     if not force and output.exists():
         raise OutputError(f"{output}: exists; pass --force to replace it")
-    text = dumps(build_table(scene_path, view), fmt, guard_for(output))
+    table = build_table(scene_path, view)
+    found = unidentified_values(table)
+    if strict and found:
+        raise ExportError(f"{scene_path}: --strict: {len(found)} row(s) hold values the "
+                          f"images cannot fix (not identified): {'; '.join(found)}; {output} "
+                          "not written. Hold them at your preset's values (leave them out of "
+                          "--free) and refit, or export without --strict to have them marked")
+    text = dumps(table, fmt, guard_for(output))
     try:
         return atomic_write(output, text, force)
     except OutputError:

@@ -14,6 +14,9 @@ fit); `load_table(path)` reads a TOML or JSON one back, numbers as float32. The 
                 the rig's lights, else `lights[N]`, N the GL index), then every glLight field
     parameters  only for a fit: parameter path -> value, stderr, ci_low, ci_high, identified
                 (lists, a scalar a list of one), as the fit wrote them
+    unidentified  only where a fitted value is not identified: `meaning`, and `values` (one
+                "ROW: columns" string per row); each such row (material, light, ...) also holds
+                `unidentified = [its columns]` beside the values (calib.tables.identified)
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from pathlib import Path
 from model.scene import load_scene
 
 from .. import __version__
+from .identified import flag
 from .numbers import f32_float
 from .presets import TableError, as_float32, values
 
@@ -63,7 +67,7 @@ def build_table(scene_path, view: int = 0) -> dict:
                         **values(light, "light")} for i, light in enumerate(lighting.lights)]
     if fit is not None and fit["parameters"]:
         table["parameters"] = fit["parameters"]
-    return table
+    return flag(table)
 
 
 def load_table(path, fmt: str | None = None) -> dict:

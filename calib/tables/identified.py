@@ -1,0 +1,118 @@
+"""The values of a parameter table that the images cannot fix, and how every format marks them.
+
+A fit records, per component of each fitted value, whether the target images identify it
+(the `identified` lists of the fitted scene's `[fit.parameters]`, from calib.results.diagnosis):
+a value in a gauge with another, one whose profile is flat (a highlight no vertex sees), one
+with no effect on the images, or one stuck at a bound is not identified. The table carries the
+fitted number anyway, so that it draws exactly what the fitted scene renders, and marks it:
+
+    uncertainty(table, "materials.aluminum.specular", field)  -> per component s.e., interval
+    marks(table, kind, path, values)   -> {field name: [unidentified columns]} of one row
+    flag(table)                        -> the table with `unidentified` lists beside the values
+    unidentified_values(table)         -> ["materials.aluminum: specular_r ...", ...]
+
+A rig light's colors are the rig's (its row path is "rig"); its position and attenuation
+follow from the rig's factors, view scale and attenuation (model.rig), so they are marked
+where one of those is not identified.
+"""
+
+from __future__ import annotations
+
+from model.fields import FIELDS, Field
+
+from ..problem.paths import Pattern
+
+MEANING = ("not identified: the target images cannot fix this value (another value draws them "
+           "as well: a gauge, a flat profile, no effect, or a bound). The number is the fit's, so "
+           "the table draws what the fitted scene renders, but it is not a measurement: keep your "
+           "preset's (or the scene's own) value, or fit it with images that show it")
+"""What a mark means, written once into every format that marks a value."""
+
+ROW_KIND = {"light_model": "light_model", "material": "material", "back_material": "material",
+            "rig": "rig", "light": "light"}
+_RIG_SOURCES = {"position": ("factors", "view_scale"),
+                **{f"{t}_attenuation": ("attenuation", "view_scale")
+                   for t in ("constant", "linear", "quadratic")}}
+
+
+def uncertainty(table: dict, path: str, f: Field) -> dict | None:
+    """{stderr, ci_low, ci_high, identified}: per component of field `f` at parameter path
+    `path` (None where the fit has no value), from the first parameter entry of `table` whose
+    path or pattern matches; None when none does."""
+    for key, entry in table.get("parameters", {}).items():
+        if Pattern(key).matches(path) and "stderr" in entry:
+            n = len(entry["stderr"])
+            pad = [None] * max(f.size - n, 0)
+            return {k: list(entry.get(k, [None] * n))[:f.size] + pad
+                    for k in ("stderr", "ci_low", "ci_high")} | {
+                "identified": list(entry.get("identified", [True] * n))[:f.size] + pad}
+    return None
+
+
+def _rig_unidentified(table: dict, name: str) -> bool:
+    """Whether any fitted component of the rig's field `name` is not identified."""
+    unc = uncertainty(table, f"rig.{name}", next(f for f in FIELDS["rig"] if f.name == name))
+    return unc is not None and any(i is not None and not i for i in unc["identified"])
+
+
+def _field_marks(table: dict, path: str, f: Field) -> list[str]:
+    """The columns of field `f` in the row at `path` whose value is not identified."""
+    if path == "rig" and f.name in _RIG_SOURCES:
+        return f.columns() if any(_rig_unidentified(table, s) for s in _RIG_SOURCES[f.name]) \
+            else []
+    unc = uncertainty(table, f"{path}.{f.name}", f)
+    if unc is None:
+        return []
+    return [col for col, i in zip(f.columns(), unc["identified"]) if i is not None and not i]
+
+
+def marks(table: dict, kind: str, path: str, values: dict) -> dict[str, list[str]]:
+    """{field name: its unidentified columns} for one row of `kind` (a calib.tables.export
+    row kind) at parameter path `path` with `values`; fields with none are left out."""
+    out = {}
+    for f in FIELDS[ROW_KIND[kind]]:
+        if f.numeric and f.name in values:
+            cols = _field_marks(table, path, f)
+            if cols:
+                out[f.name] = cols
+    return out
+
+
+def _rows(table: dict):
+    """(label, kind, path, values) per row of the table (as calib.tables.export writes them)."""
+    for name, m in table["materials"].items():
+        yield f"materials.{name}", "material", f"materials.{name}", m
+        if "back" in m:
+            yield f"materials.{name}.back", "back_material", f"materials.{name}.back", m["back"]
+    for light in table["lights"]:
+        yield f"GL_LIGHT{light['index']} ({light['path']})", "light", light["path"], light
+    yield "light_model", "light_model", "light_model", table["light_model"]
+    if "rig" in table:
+        yield "rig", "rig", "rig", table["rig"]
+
+
+def unidentified_values(table: dict) -> list[str]:
+    """One "ROW: column column ..." string per row of `table` holding a value that is not
+    identified (empty: every value of the table is identified, or the scene is not a fit)."""
+    out = []
+    for label, kind, path, values in _rows(table):
+        cols = [c for cs in marks(table, kind, path, values).values() for c in cs]
+        if cols:
+            out.append(f"{label}: {' '.join(cols)}")
+    return out
+
+
+def flag(table: dict) -> dict:
+    """`table` with, in each row (material, back material, light, light model, rig) holding a
+    value that is not identified, `unidentified = [its columns]`, and at the top an
+    `unidentified` table: `meaning` (MEANING) and `values` (`unidentified_values`). A table
+    whose every value is identified is returned as it is. Changes `table` in place."""
+    found = unidentified_values(table)
+    if not found:
+        return table
+    for _, kind, path, values in _rows(table):
+        cols = [c for cs in marks(table, kind, path, values).values() for c in cs]
+        if cols:
+            values["unidentified"] = cols
+    table["unidentified"] = {"meaning": MEANING, "values": found}
+    return table
