@@ -1,6 +1,6 @@
 """The `calib` command: render, fit and export scene files.
 
-    calib render SCENE.toml -o OUT.png [--view N] [--backend model|opengl]
+    calib render SCENE.toml -o OUT.png [--view N] [--backend model|opengl] [--compare]
     calib fit SCENE.toml [--target IMG.png] [--free PATTERN]... [--tie PATTERN]... -o FITTED.toml [--report REPORT.json]
     calib export SCENE.toml --format c|toml|json|csv|md -o FILE [--force] [--strict]
 
@@ -51,6 +51,8 @@ def cmd_render(args) -> int:
 
     scene = load_scene(args.scene)
     check_outputs({"-o": args.output}, scene.inputs)
+    if args.compare:
+        return _render_comparison(scene, args)
     view = _view(scene, args.view)
     geometry = prepare(scene, view)
     if len(geometry.frags.pixel) == 0:
@@ -68,6 +70,22 @@ def cmd_render(args) -> int:
         img = to_uint8(np.asarray(image(geometry, scene.lighting_for(view))))
     write_png(args.output, img)
     print(f"wrote {args.output} ({scene.width}x{scene.height}, view {view}, {args.backend})")
+    return 0
+
+
+def _render_comparison(scene, args) -> int:
+    """`calib render --compare`: the comparison picture of every view with a target."""
+    from .results.comparison import draw, from_scene
+
+    frame = None
+    if args.backend == "opengl":
+        from model.opengl import render_gl
+
+        frame = lambda s, i: render_gl(s, i) / 255.0  # noqa: E731
+    rows = from_scene(scene, frame)
+    draw(rows, args.output)
+    print(f"wrote {args.output} (target, fit and ΔE00 of view(s) "
+          f"{', '.join(str(r.view) for r in rows)}, {args.backend})")
     return 0
 
 
@@ -152,7 +170,8 @@ def cmd_fit(args) -> int:
 
     scene = load_scene(args.scene)
     outputs = {"-o": args.output, "--report": args.report,
-               "--residual-image": args.residual_image, "--convergence-plot": args.convergence_plot}
+               "--residual-image": args.residual_image, "--convergence-plot": args.convergence_plot,
+               "--comparison": args.comparison}
     check_outputs(outputs, scene.inputs + ((args.target,) if args.target else ()))
     bar = tqdm(total=None, desc="fit", unit=" evals", disable=args.quiet or None, leave=False)
     # a progress callback is a host callback in the compiled solve, which then cannot come
@@ -182,6 +201,10 @@ def cmd_fit(args) -> int:
             residual_image(result, args.residual_image)
         if args.convergence_plot:
             convergence_plot(result.solution, args.convergence_plot)
+    if args.comparison:
+        from .results.comparison import draw, from_fit
+
+        draw(from_fit(result), args.comparison)
     if not result.success:
         print(f"calib fit: error: the solver did not converge ({result.solution.status}); "
               f"{args.output} not written" + (f", see {args.report}" if args.report else ""),
@@ -231,6 +254,10 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--view", type=int, default=0)
     r.add_argument("--backend", choices=("model", "opengl"), default="model",
                    help="the JAX model (default) or real OpenGL through OSMesa")
+    r.add_argument("--compare", action="store_true",
+                   help="-o gets a comparison picture instead: per view with a target, the "
+                        "target as the fit compares it (encoding and exposure applied), the "
+                        "frame and their ΔE00")
     r.set_defaults(run=cmd_render)
     f = sub.add_parser("fit", help="fit free constants of a scene to its target image(s)",
                        parents=[common])
@@ -258,6 +285,8 @@ def parser() -> argparse.ArgumentParser:
                    help="no refit without the pixels the fit cannot explain")
     f.add_argument("--residual-image", type=Path, help="PNG of target, fit and residual")
     f.add_argument("--convergence-plot", type=Path, help="PNG of the cost per evaluation")
+    f.add_argument("--comparison", type=Path, metavar="PNG",
+                   help="PNG per view: target as the fit compares it, fit, ΔE00 with a scale")
     f.add_argument("--quiet", action="store_true", help="no progress display")
     f.set_defaults(run=cmd_fit)
     e = sub.add_parser("export", help="write a scene's (fitted) constants as a parameter table",

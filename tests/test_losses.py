@@ -76,9 +76,16 @@ def test_cli_draws_residual_image_and_convergence_plot(tmp_path, capsys, monkeyp
     code = calib.cli.main(["fit", str(tmp_path / "s.toml"), "-o", str(tmp_path / "f.toml"),
                            "--report", str(tmp_path / "r.json"),
                            "--residual-image", str(tmp_path / "res.png"),
-                           "--convergence-plot", str(tmp_path / "conv.png"), "--quiet"])
+                           "--convergence-plot", str(tmp_path / "conv.png"),
+                           "--comparison", str(tmp_path / "cmp.png"), "--quiet"])
     assert code == 0, capsys.readouterr().err
-    for name in ("res.png", "conv.png"):
+    # the fit's comparison picture is the one `calib render --compare` draws of FITTED.toml
+    code = calib.cli.main(["render", str(tmp_path / "f.toml"), "--compare", "-o",
+                           str(tmp_path / "again.png")])
+    assert code == 0, capsys.readouterr().err
+    fitted, again = (iio.imread(tmp_path / n).astype(int) for n in ("cmp.png", "again.png"))
+    assert fitted.shape == again.shape and (fitted != again).any(-1).mean() < 0.005
+    for name in ("res.png", "conv.png", "cmp.png"):
         img = iio.imread(tmp_path / name)
         assert img.ndim == 3 and img.shape[0] > 100 and img.std() > 5
     rep = json.loads((tmp_path / "r.json").read_text())
