@@ -39,8 +39,9 @@ def _linear_target_scene(tmp_path):
     mask = np.full((h, w), 255, np.uint8)
     mask[:, :20] = 0
     iio.imwrite(tmp_path / "mask.png", mask)
-    text = SCENE + ('\n[[views]]\ntarget = "linear.png"\nmask = "mask.png"\nencoding = "linear"\n'
-                    f'exposure = {EXPOSURE}\n')
+    view = ('\n[[views]]\ntarget = "linear.png"\nmask = "mask.png"\nencoding = "linear"\n'
+            f'exposure = {EXPOSURE}\n')
+    text = SCENE + view + view + "holdout = true\n"          # view 1: the same, held out
     return write_scene(tmp_path, text), stored / 65535.0
 
 
@@ -50,8 +51,13 @@ def test_compare_shows_the_target_as_the_fit_compares_it(tmp_path, capsys, monke
     code, err = run_calib(capsys, monkeypatch, "render", scene_path, "--compare", "-o", out)
     assert code == 0, err
     picture = iio.imread(out)[..., :3]
-    layout = draw(from_scene(load_scene(scene_path)), tmp_path / "again.png")
-    assert [box["view"] for box in layout] == [0]
+    rows = from_scene(load_scene(scene_path))
+    assert [r.label for r in rows] == [
+        "view 0: target in linear, shown as sRGB(clip(2 · target))",
+        "view 1 (held out): target in linear, shown as sRGB(clip(2 · target))"]
+    layout = draw(rows, tmp_path / "again.png")
+    assert [box["view"] for box in layout] == [0, 1]
+    assert layout[1]["target"][1] > layout[0]["target"][1] + layout[0]["target"][3]
     z = zoom(linear.shape[0])
 
     def panel(name):
@@ -69,8 +75,9 @@ def test_compare_shows_the_target_as_the_fit_compares_it(tmp_path, capsys, monke
     assert np.all(de[:, :20] == 64)                                  # not counted: grey
     bright, rest = de[PATCH].sum(-1).mean(), np.delete(de[:, 20:], np.s_[56:76], 1).sum(-1)
     assert bright > np.median(rest) + 150                           # the patch stands out
-    # a picture wide enough for three panels and the scale, one row high
-    assert picture.shape[1] > 3 * linear.shape[1] * z and picture.shape[0] >= linear.shape[0] * z
+    # a picture wide enough for three panels and the scale, two rows high
+    assert picture.shape[1] > 3 * linear.shape[1] * z
+    assert picture.shape[0] >= 2 * linear.shape[0] * z
 
 
 def test_compare_without_a_target_is_one_line_and_writes_nothing(tmp_path, capsys, monkeypatch):

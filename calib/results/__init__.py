@@ -6,7 +6,8 @@
   errors and intervals;
 - `outliers`: the pixels no lighting explains, and the fit without them;
 - `record`: REPORT.json and the fitted scene's `[fit]` table, written and read;
-- `plots`: target | fit | residual, and the cost per evaluation.
+- `plots`: target | fit | residual, and the cost per evaluation;
+- `comparison`: per view, the target as the fit compares it, the fit and their ΔE00.
 """
 
 from .diagnosis import Diagnosis, diagnose

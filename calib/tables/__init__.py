@@ -5,6 +5,7 @@
   writes, and `load_table` to read one back;
 - `export`: that table as TOML, JSON, CSV or Markdown, written atomically;
 - `cheader`: as a C header a fixed-function renderer pastes in;
+- `identified`: the values the images cannot fix, and how every format marks them;
 - `numbers`: the shortest decimal of a float32, so tables read back bit for bit;
 - `io`: atomic writes and 8- and 16-bit image files.
 """
