@@ -81,7 +81,8 @@ def _render_comparison(scene, args) -> int:
     if args.backend == "opengl":
         from model.opengl import render_gl
 
-        frame = lambda s, i: render_gl(s, i) / 255.0  # noqa: E731
+        def frame(s, i):
+            return render_gl(s, i) / 255.0
     rows = from_scene(scene, frame)
     draw(rows, args.output)
     print(f"wrote {args.output} (target, fit and ΔE00 of view(s) "

@@ -8,11 +8,10 @@ import imageio.v3 as iio
 import jax.numpy as jnp
 import numpy as np
 import png
+from export_data import SCENE, run_calib, write_scene
 
 from calib.results.comparison import draw, from_scene, zoom
 from model import load_scene, render, to_uint8
-
-from export_data import SCENE, run_calib, write_scene
 
 EXPOSURE = 2.0
 PATCH = (slice(40, 56), slice(56, 76))          # target pixels painted red

@@ -10,11 +10,10 @@ import shutil
 import subprocess
 
 import pytest
+from export_data import SCENE, run_calib, write_scene
 
 from calib.tables import build_table, export, load_table
 from calib.tables.identified import MEANING
-
-from export_data import SCENE, run_calib, write_scene
 
 ALL_IDENTIFIED = SCENE.replace("identified = [true, true, false]", "identified = [true, true, true]")
 

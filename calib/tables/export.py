@@ -23,7 +23,8 @@ import tomli_w
 
 from model.fields import FIELDS, Field
 
-from .identified import MEANING, ROW_KIND, marks, uncertainty, unidentified_values
+from .identified import MEANING, ROW_KIND, marked_columns, uncertainty, unidentified_values
+from .identified import rows as _rows
 from .io import OutputError, atomic_write
 from .numbers import f32_float, f32_repr
 from .presets import TableError
@@ -46,22 +47,6 @@ def cell_texts(v, f: Field) -> list[str]:
 
 
 # ------------------------------------------------------------------------- rows and uncertainty
-def _rows(table: dict) -> list[tuple[str, str, str, dict]]:
-    """(kind, name, path prefix, values) per row: materials (back faces as "back_material"
-    rows), lights, the light model, the rig."""
-    rows = []
-    for name, m in table["materials"].items():
-        rows.append(("material", name, f"materials.{name}", m))
-        if "back" in m:
-            rows.append(("back_material", name, f"materials.{name}.back", m["back"]))
-    rows += [("light", f"GL_LIGHT{light['index']}", light["path"], light)
-             for light in table["lights"]]
-    rows.append(("light_model", "light_model", "light_model", table["light_model"]))
-    if "rig" in table:
-        rows.append(("rig", "rig", "rig", table["rig"]))
-    return rows
-
-
 def _err(x, identified) -> str:
     return "–" if x is None else (f"{float(x):.2g}" if identified else "n.i.")
 
@@ -85,7 +70,7 @@ def _columns(table: dict, rows) -> tuple[list[dict], list[str]]:
                 cells[col] = cell
                 if unc is not None and unc["stderr"][i] is not None:
                     cells[f"{col}_stderr"] = repr(float(unc["stderr"][i]))
-        cols = [c for cs in marks(table, kind, path, vals).values() for c in cs]
+        cols = marked_columns(table, kind, path, vals)
         if cols:
             cells["unidentified"] = " ".join(cols)
         out.append(cells)
@@ -125,7 +110,7 @@ def _md_section(table: dict, sel, fields) -> list[list[str]]:
     for kind, name, path, vals in sel:
         line = [f"{name} (back)" if kind == "back_material" else
                 f"{name} ({vals['path']})" if kind == "light" else name,
-                " ".join(c for cs in marks(table, kind, path, vals).values() for c in cs)]
+                " ".join(marked_columns(table, kind, path, vals))]
         for f in fields:       # a value column, its ± and interval columns (empty unless fitted)
             unc = uncertainty(table, f"{path}.{f.name}", f)
             line.append(" ".join(cell_texts(vals[f.name], f)) if f.name in vals else "")

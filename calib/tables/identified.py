@@ -8,6 +8,7 @@ fitted number anyway, so that it draws exactly what the fitted scene renders, an
 
     uncertainty(table, "materials.aluminum.specular", field)  -> per component s.e., interval
     marks(table, kind, path, values)   -> {field name: [unidentified columns]} of one row
+    rows(table)                        -> (kind, name, path, values) per row, as formats write them
     flag(table)                        -> the table with `unidentified` lists beside the values
     unidentified_values(table)         -> ["materials.aluminum: specular_r ...", ...]
 
@@ -78,27 +79,41 @@ def marks(table: dict, kind: str, path: str, values: dict) -> dict[str, list[str
     return out
 
 
-def _rows(table: dict):
-    """(label, kind, path, values) per row of the table (as calib.tables.export writes them)."""
+def marked_columns(table: dict, kind: str, path: str, values: dict) -> list[str]:
+    """Every unidentified column of one row (`marks`, flattened in field order)."""
+    return [c for cols in marks(table, kind, path, values).values() for c in cols]
+
+
+def rows(table: dict) -> list[tuple[str, str, str, dict]]:
+    """(kind, name, path prefix, values) per row of `table`, as every format writes them:
+    materials (back faces as "back_material" rows), lights (named GL_LIGHTn, their path
+    "rig" or `lights[n]`), the light model, the rig."""
+    out = []
     for name, m in table["materials"].items():
-        yield f"materials.{name}", "material", f"materials.{name}", m
+        out.append(("material", name, f"materials.{name}", m))
         if "back" in m:
-            yield f"materials.{name}.back", "back_material", f"materials.{name}.back", m["back"]
-    for light in table["lights"]:
-        yield f"GL_LIGHT{light['index']} ({light['path']})", "light", light["path"], light
-    yield "light_model", "light_model", "light_model", table["light_model"]
+            out.append(("back_material", name, f"materials.{name}.back", m["back"]))
+    out += [("light", f"GL_LIGHT{light['index']}", light["path"], light)
+            for light in table["lights"]]
+    out.append(("light_model", "light_model", "light_model", table["light_model"]))
     if "rig" in table:
-        yield "rig", "rig", "rig", table["rig"]
+        out.append(("rig", "rig", "rig", table["rig"]))
+    return out
+
+
+def _label(kind: str, name: str, path: str) -> str:
+    """How `unidentified_values` names a row: its path, a light by its GL name and path."""
+    return f"{name} ({path})" if kind == "light" else path
 
 
 def unidentified_values(table: dict) -> list[str]:
     """One "ROW: column column ..." string per row of `table` holding a value that is not
     identified (empty: every value of the table is identified, or the scene is not a fit)."""
     out = []
-    for label, kind, path, values in _rows(table):
-        cols = [c for cs in marks(table, kind, path, values).values() for c in cs]
+    for kind, name, path, values in rows(table):
+        cols = marked_columns(table, kind, path, values)
         if cols:
-            out.append(f"{label}: {' '.join(cols)}")
+            out.append(f"{_label(kind, name, path)}: {' '.join(cols)}")
     return out
 
 
@@ -110,8 +125,8 @@ def flag(table: dict) -> dict:
     found = unidentified_values(table)
     if not found:
         return table
-    for _, kind, path, values in _rows(table):
-        cols = [c for cs in marks(table, kind, path, values).values() for c in cs]
+    for kind, _, path, values in rows(table):
+        cols = marked_columns(table, kind, path, values)
         if cols:
             values["unidentified"] = cols
     table["unidentified"] = {"meaning": MEANING, "values": found}
