@@ -256,9 +256,9 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--backend", choices=("model", "opengl"), default="model",
                    help="the JAX model (default) or real OpenGL through OSMesa")
     r.add_argument("--compare", action="store_true",
-                   help="-o gets a comparison picture instead: per view with a target, the "
-                        "target as the fit compares it (encoding and exposure applied), the "
-                        "frame and their ΔE00")
+                   help="-o gets a comparison picture instead: for every view with a target "
+                        "(--view is not used), the target as the fit compares it (encoding "
+                        "and exposure applied), the frame and their ΔE00")
     r.set_defaults(run=cmd_render)
     f = sub.add_parser("fit", help="fit free constants of a scene to its target image(s)",
                        parents=[common])

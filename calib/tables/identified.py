@@ -26,7 +26,7 @@ from ..problem.paths import Pattern
 MEANING = ("not identified: the target images cannot fix this value (another value draws them "
            "as well: a gauge, a flat profile, no effect, or a bound). The number is the fit's, so "
            "the table draws what the fitted scene renders, but it is not a measurement: keep your "
-           "preset's (or the scene's own) value, or fit it with images that show it")
+           "preset's value (or one you know) for it, or fit it with images that show it")
 """What a mark means, written once into every format that marks a value."""
 
 ROW_KIND = {"light_model": "light_model", "material": "material", "back_material": "material",
