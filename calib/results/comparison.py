@@ -8,7 +8,7 @@ CIEDE2000 between the frame and those display values (as calib.results.errors me
 fit), on one scale for every view, grey where a pixel is not counted (outside the view's mask,
 or transparent in an RGBA target; pixels the fit left out as outliers are shown, since they
 are what a look should find). Panels are pixel-exact (each image pixel is z × z picture
-pixels, z the integer zoom that makes a panel at least 200 pixels high, at most 4), so the
+pixels, z the integer zoom that makes a panel at least 200 pixels high, at most 8), so the
 picture can be read and checked as an image.
 
     rows = from_fit(fit)             # the fitted views of a calib.fit.Fit, and held-out ones
@@ -30,7 +30,7 @@ from ..problem.targets import FitError, load_target
 from ..tables.io import atomic_write
 from .errors import delta_e
 
-MIN_HEIGHT, MAX_ZOOM = 200, 4
+MIN_HEIGHT, MAX_ZOOM = 200, 8
 _MARGIN, _TITLE, _SCALE = 10, 34, 80        # picture pixels: gaps, a row's title, the scale
 _UNCOUNTED = np.array([64, 64, 64], np.uint8)
 _DPI = 100
