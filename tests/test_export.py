@@ -341,6 +341,6 @@ def test_cli_errors_exit_2_and_write_nothing(tmp_path, capsys, monkeypatch):
     assert code == 2 and "--view 3" in err and "1 view(s)" in err
     code, err = _calib(capsys, monkeypatch, "export", good, "--format", "csv", "-o",
                        tmp_path / "no" / "t.csv")
-    assert code == 2 and "cannot write" in err
+    assert code == 2 and "no does not exist" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml", "fitted.toml",
                                                          "panels.obj"]
