@@ -100,9 +100,15 @@ def cmd_export(args) -> int:
     from .tables.export import export
     from .tables.io import check_outputs
 
+    from .tables.identified import UnidentifiedWarning
+
     check_outputs({"-o": args.output}, load_scene(args.scene).inputs)
-    path = export(args.scene, args.format, args.output, force=args.force, view=args.view,
-                  strict=args.strict)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UnidentifiedWarning)
+        path = export(args.scene, args.format, args.output, force=args.force, view=args.view,
+                      strict=args.strict)
+    for w in caught:
+        print(f"calib export: warning: {w.message}", file=sys.stderr)
     print(f"wrote {path} ({args.format} parameter table of {args.scene}, view {args.view})")
     return 0
 

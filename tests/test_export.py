@@ -21,6 +21,9 @@ from model import load_scene, render, to_uint8
 from export_data import SCENE, run_calib as _calib, write_scene as _write_scene
 
 C_DIR = Path(__file__).with_name("c")
+# the fitted scene has a value the images cannot fix: each export of it warns (the warning
+# and the marks are tests/test_export_marks.py's)
+pytestmark = pytest.mark.filterwarnings("ignore::calib.tables.identified.UnidentifiedWarning")
 
 
 

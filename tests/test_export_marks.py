@@ -13,14 +13,16 @@ import pytest
 from export_data import SCENE, run_calib, write_scene
 
 from calib.tables import build_table, export, load_table
-from calib.tables.identified import MEANING
+from calib.tables.identified import MEANING, UnidentifiedWarning
 
+pytestmark = pytest.mark.filterwarnings("ignore::calib.tables.identified.UnidentifiedWarning")
 ALL_IDENTIFIED = SCENE.replace("identified = [true, true, false]", "identified = [true, true, true]")
 
 
 def test_every_format_marks_the_unidentified_value(tmp_path):
     scene = write_scene(tmp_path)
-    header = export(scene, "c", tmp_path / "lighting.h").read_text().splitlines()
+    with pytest.warns(UnidentifiedWarning, match="materials.steel-beam: diffuse_b"):
+        header = export(scene, "c", tmp_path / "lighting.h").read_text().splitlines()
     line = next(i for i, s in enumerate(header) if s.startswith("static const GLfloat "
                                                                 "STEEL_BEAM_DIFFUSE[4]"))
     assert header[line].endswith("{ 0.6f, 0.15f, 0.1f, 1.0f }; /* NOT IDENTIFIED (b): the images "
@@ -90,8 +92,12 @@ def test_strict_refuses_unidentified_values_and_writes_nothing(tmp_path, capsys,
         assert str(scene) in err and "not written" in err
         assert not out.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fitted.toml", "panels.obj"]
+    code, err = run_calib(capsys, monkeypatch, "export", scene, "--format", "c", "-o",
+                          tmp_path / "marked.h")                  # without --strict: marked
+    assert code == 0 and err.startswith("calib export: warning: ") and len(err.splitlines()) == 1
+    assert "materials.steel-beam: diffuse_b" in err and "--strict" in err
     write_scene(tmp_path, ALL_IDENTIFIED)
     code, err = run_calib(capsys, monkeypatch, "export", scene, "--format", "json", "-o",
                           tmp_path / "t.json", "--strict")
-    assert code == 0, err
+    assert code == 0 and err == ""
     assert "unidentified" not in json.loads((tmp_path / "t.json").read_text())

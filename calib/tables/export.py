@@ -16,6 +16,7 @@ import csv
 import io
 import json
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +24,8 @@ import tomli_w
 
 from model.fields import FIELDS, Field
 
-from .identified import MEANING, ROW_KIND, marked_columns, uncertainty, unidentified_values
+from .identified import (MEANING, ROW_KIND, UnidentifiedWarning, marked_columns, uncertainty,
+                         unidentified_values)
 from .identified import rows as _rows
 from .io import OutputError, atomic_write
 from .numbers import f32_float, f32_repr
@@ -216,7 +218,8 @@ def export(scene_path, fmt: str, output, force: bool = False, view: int = 0,
     """Write scene file `scene_path` as a `fmt` table to `output`, atomically; an existing
     `output` is replaced only with `force` (else OutputError, the old file untouched). With
     `strict`, a table holding a value the images cannot fix is an ExportError naming them,
-    and nothing is written."""
+    and nothing is written; without, the table marks them and an UnidentifiedWarning names
+    them."""
     output = Path(output)
     if fmt not in FORMATS:
         raise ExportError(f"unknown format {fmt!r}; valid formats: {', '.join(FORMATS)}")
@@ -231,8 +234,14 @@ def export(scene_path, fmt: str, output, force: bool = False, view: int = 0,
                           "--free) and refit, or export without --strict to have them marked")
     text = dumps(table, fmt, guard_for(output))
     try:
-        return atomic_write(output, text, force)
+        path = atomic_write(output, text, force)
     except OutputError:
         raise
     except OSError as e:
         raise OutputError(f"{output}: cannot write it ({e.strerror or e})") from None
+    if found:
+        warnings.warn(UnidentifiedWarning(
+            f"{output} holds values the images cannot fix, marked not identified: "
+            f"{'; '.join(found)}; keep your preset's values for them (--strict refuses such "
+            "a table)"), stacklevel=2)
+    return path

@@ -29,6 +29,12 @@ MEANING = ("not identified: the target images cannot fix this value (another val
            "preset's value (or one you know) for it, or fit it with images that show it")
 """What a mark means, written once into every format that marks a value."""
 
+
+
+class UnidentifiedWarning(UserWarning):
+    """A table was written with values the images cannot fix (marked in it)."""
+
+
 ROW_KIND = {"light_model": "light_model", "material": "material", "back_material": "material",
             "rig": "rig", "light": "light"}
 _RIG_SOURCES = {"position": ("factors", "view_scale"),
