@@ -5,13 +5,14 @@ the ΔE00 panel grey outside the mask and bright where the target differs."""
 from __future__ import annotations
 
 import imageio.v3 as iio
-import jax.numpy as jnp
 import numpy as np
 import png
 from export_data import SCENE, run_calib, write_scene
 
+from calib.problem.params import make_state
 from calib.results.comparison import draw, from_scene, zoom
-from model import load_scene, render, to_uint8
+from calib.results.images import view_image
+from model import load_scene, to_uint8
 
 EXPOSURE = 2.0
 PATCH = (slice(40, 56), slice(56, 76))          # target pixels painted red
@@ -25,9 +26,9 @@ def _srgb(linear: np.ndarray) -> np.ndarray:
 def _linear_target_scene(tmp_path):
     """The export tests' scene with a view whose target is a 16-bit linear PNG: its own frame,
     linearized and divided by EXPOSURE, with a red patch; a mask leaves out the left 20
-    columns. Returns the scene path and the stored linear values."""
-    plain = write_scene(tmp_path, SCENE[:SCENE.index("[fit]")], "plain.toml")
-    frame = render(load_scene(plain), dtype=jnp.float64)
+    columns. Returns the scene path, the stored linear values and the frame."""
+    plain = load_scene(write_scene(tmp_path, SCENE[:SCENE.index("[fit]")], "plain.toml"))
+    frame = view_image(plain, 0, make_state(plain))[0]         # float64, as a fit draws it
     linear = np.where(frame <= 0.04045, frame / 12.92, ((frame + 0.055) / 1.055) ** 2.4)
     linear /= EXPOSURE
     linear[PATCH] = (0.45, 0.0, 0.0)
@@ -41,11 +42,11 @@ def _linear_target_scene(tmp_path):
     view = ('\n[[views]]\ntarget = "linear.png"\nmask = "mask.png"\nencoding = "linear"\n'
             f'exposure = {EXPOSURE}\n')
     text = SCENE + view + view + "holdout = true\n"          # view 1: the same, held out
-    return write_scene(tmp_path, text), stored / 65535.0
+    return write_scene(tmp_path, text), stored / 65535.0, frame
 
 
 def test_compare_shows_the_target_as_the_fit_compares_it(tmp_path, capsys, monkeypatch):
-    scene_path, linear = _linear_target_scene(tmp_path)
+    scene_path, linear, frame = _linear_target_scene(tmp_path)
     out = tmp_path / "compare.png"
     code, err = run_calib(capsys, monkeypatch, "render", scene_path, "--compare", "-o", out)
     assert code == 0, err
@@ -66,8 +67,7 @@ def test_compare_shows_the_target_as_the_fit_compares_it(tmp_path, capsys, monke
     shown = panel("target")
     assert np.abs(shown.astype(int) - to_uint8(_srgb(np.clip(EXPOSURE * linear, 0, 1)))
                   .astype(int)).max() <= 1
-    frame = to_uint8(render(load_scene(scene_path), dtype=jnp.float64))
-    assert np.array_equal(panel("fit"), frame)
+    assert np.array_equal(panel("fit"), to_uint8(frame))
     # encoding and exposure applied: the stored values viewed as they are are far darker
     assert shown.mean() > to_uint8(linear).mean() + 20
     de = panel("delta_e").astype(int)

@@ -85,12 +85,16 @@ def from_fit(fit) -> list[Row]:
 def from_scene(scene, frame=None) -> list[Row]:
     """The rows of every view of `scene` (a model Scene, e.g. a fitted one) with a target, its
     exposure as the scene file gives it; `frame(scene, i)` draws view i (default: the JAX model
-    in float64, as a fit does). FitError when no view has a target."""
-    import jax.numpy as jnp
+    in float64, compiled, as a fit draws its held-out views). FitError when no view has a
+    target."""
+    from ..problem.params import make_state
+    from .images import view_image
 
-    from model.render import render
+    if frame is None:
+        state = make_state(scene)
 
-    frame = frame or (lambda s, i: render(s, i, dtype=jnp.float64))
+        def frame(s, i):
+            return view_image(s, i, state)[0]
     views = [i for i, v in enumerate(scene.views) if v.target is not None]
     if not views:
         raise FitError(f"{scene.path or 'scene'}: no view has a target image, so there is "
