@@ -1,8 +1,8 @@
 """The `calib` command: render, fit and export scene files.
 
-    calib render SCENE.toml -o OUT.png [--view N] [--backend model|opengl]
+    calib render SCENE.toml -o OUT.png [--view N] [--backend model|opengl] [--compare]
     calib fit SCENE.toml [--target IMG.png] [--free PATTERN]... [--tie PATTERN]... -o FITTED.toml [--report REPORT.json]
-    calib export SCENE.toml --format c|toml|json|csv|md -o FILE [--force]
+    calib export SCENE.toml --format c|toml|json|csv|md -o FILE [--force] [--strict]
 
 Every expected failure (a bad scene, target, pattern or output) is one line on stderr naming
 the file and key, exit status 2; an unexpected one is one line too, exit status 1, with the
@@ -51,11 +51,13 @@ def cmd_render(args) -> int:
 
     scene = load_scene(args.scene)
     check_outputs({"-o": args.output}, scene.inputs)
-    view = _view(scene, args.view)
     if args.backend == "opengl" and scene.shade_model == "phong":
         raise UsageError(f"{args.scene}: render.shade_model = \"phong\" (per-fragment "
                          "lighting) exists only in the model; OpenGL 1.x draws \"smooth\" or "
                          "\"flat\": use --backend model")
+    if args.compare:
+        return _render_comparison(scene, args)
+    view = _view(scene, args.view)
     geometry = prepare(scene, view)
     if len(geometry.frags.pixel) == 0:
         p = scene.mesh.positions[scene.mesh.triangles]
@@ -75,14 +77,38 @@ def cmd_render(args) -> int:
     return 0
 
 
+def _render_comparison(scene, args) -> int:
+    """`calib render --compare`: the comparison picture of every view with a target."""
+    from .results.comparison import draw, from_scene
+
+    frame = None
+    if args.backend == "opengl":
+        from model.opengl import render_gl
+
+        def frame(s, i):
+            return render_gl(s, i) / 255.0
+    rows = from_scene(scene, frame)
+    draw(rows, args.output)
+    print(f"wrote {args.output} (target, fit and ΔE00 of view(s) "
+          f"{', '.join(str(r.view) for r in rows)}, {args.backend})")
+    return 0
+
+
 def cmd_export(args) -> int:
     from model import load_scene
 
     from .tables.export import export
     from .tables.io import check_outputs
 
+    from .tables.identified import UnidentifiedWarning
+
     check_outputs({"-o": args.output}, load_scene(args.scene).inputs)
-    path = export(args.scene, args.format, args.output, force=args.force, view=args.view)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UnidentifiedWarning)
+        path = export(args.scene, args.format, args.output, force=args.force, view=args.view,
+                      strict=args.strict)
+    for w in caught:
+        print(f"calib export: warning: {w.message}", file=sys.stderr)
     print(f"wrote {path} ({args.format} parameter table of {args.scene}, view {args.view})")
     return 0
 
@@ -203,7 +229,8 @@ def cmd_fit(args) -> int:
                          "--target stands for the target of a one-view scene. Give each view "
                          "its target in its [[views]] entry")
     outputs = {"-o": args.output, "--report": args.report,
-               "--residual-image": args.residual_image, "--convergence-plot": args.convergence_plot}
+               "--residual-image": args.residual_image, "--convergence-plot": args.convergence_plot,
+               "--comparison": args.comparison}
     check_outputs(outputs, scene.inputs + ((args.target,) if args.target else ()))
     bar = tqdm(total=None, desc="fit", unit=" evals", disable=args.quiet or None, leave=False)
     # a progress callback is a host callback in the compiled solve, which then cannot come
@@ -234,6 +261,10 @@ def cmd_fit(args) -> int:
             residual_image(result, args.residual_image)
         if args.convergence_plot:
             convergence_plot(result.solution, args.convergence_plot)
+    if args.comparison:
+        from .results.comparison import draw, from_fit
+
+        draw(from_fit(result), args.comparison)
     if not result.success:
         why = result.failure or f"the solver did not converge ({result.solution.status})"
         print(f"calib fit: error: {why}; {args.output} not written" +
@@ -300,6 +331,10 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--view", type=int, default=0)
     r.add_argument("--backend", choices=("model", "opengl"), default="model",
                    help="the JAX model (default) or real OpenGL through OSMesa")
+    r.add_argument("--compare", action="store_true",
+                   help="-o gets a comparison picture instead: for every view with a target "
+                        "(--view is not used), the target as the fit compares it (encoding "
+                        "and exposure applied), the frame and their ΔE00")
     r.set_defaults(run=cmd_render)
     f = sub.add_parser("fit", help="fit free constants of a scene to its target image(s)",
                        parents=[common])
@@ -327,6 +362,8 @@ def parser() -> argparse.ArgumentParser:
                    help="no refit without the pixels the fit cannot explain")
     f.add_argument("--residual-image", type=Path, help="PNG of target, fit and residual")
     f.add_argument("--convergence-plot", type=Path, help="PNG of the cost per evaluation")
+    f.add_argument("--comparison", type=Path, metavar="PNG",
+                   help="PNG per view: target as the fit compares it, fit, ΔE00 with a scale")
     f.add_argument("--quiet", action="store_true",
                    help="print nothing on stdout (no progress, no table): warnings and errors "
                         "still go to stderr, and the exit status tells the outcome")
@@ -340,6 +377,9 @@ def parser() -> argparse.ArgumentParser:
     e.add_argument("--force", action="store_true", help="replace an existing output file")
     e.add_argument("--view", type=int, default=0,
                    help="the view whose rig lights are exported (default 0)")
+    e.add_argument("--strict", action="store_true",
+                   help="refuse (exit 2, nothing written) a table with a value the images "
+                        "cannot fix; without it such values are exported marked")
     e.set_defaults(run=cmd_export)
     return p
 
