@@ -1,16 +1,12 @@
 """The Mitsuba 3 side of the physically based reference set (experiments/references.py).
 
-Picking a variant, texture coordinates and meshes, the thesis rig as Mitsuba emitters, the
-camera, rendering, first hits and shadow rays, PNG files (the materials and textures are in
-reference_materials.py). Arrays are numpy float64 unless said; images are (H, W, C), row 0 at
-the top.
+Texture coordinates and meshes, the thesis rig as Mitsuba emitters, the camera, rendering,
+first hits and shadow rays, PNG files (the materials and textures are in
+reference_materials.py, the choice of variant in mitsuba_variant.py). Arrays are numpy
+float64 unless said; images are (H, W, C), row 0 at the top.
 """
 
 from __future__ import annotations
-
-import glob
-import os
-import re
 
 import numpy as np
 
@@ -18,42 +14,6 @@ from model.mesh import Mesh
 from model.presets import preset
 from model.rig import Rig
 from reference_materials import bsdf, tile_of
-
-
-# ----------------------------------------------------------------------------- variant
-def llvm_library() -> str | None:
-    """DRJIT_LIBLLVM_PATH if set, else the newest LLVM >= 19 shared library found in the usual
-    Debian places (libllvm19 installs /usr/lib/x86_64-linux-gnu/libLLVM-19.so), else None."""
-    if os.environ.get("DRJIT_LIBLLVM_PATH"):
-        return os.environ["DRJIT_LIBLLVM_PATH"]
-    found = []
-    paths = glob.glob("/usr/lib/*/libLLVM*.so*") + glob.glob("/usr/lib/llvm-*/lib/libLLVM*.so*")
-    for path in paths:
-        m = re.search(r"llvm-(\d+)/|libLLVM-(\d+)|libLLVM\.so\.(\d+)", path)
-        if m and int(next(g for g in m.groups() if g)) >= 19:
-            found.append((int(next(g for g in m.groups() if g)), path))
-    return max(found)[1] if found else None
-
-
-def select_variant(want: str = "auto"):
-    """Import mitsuba and set `want` ("llvm_ad_rgb", "scalar_rgb", or "auto": llvm_ad_rgb if
-    its LLVM backend loads, else scalar_rgb). Returns (mitsuba module, variant name)."""
-    lib = llvm_library()
-    if lib and want != "scalar_rgb":
-        os.environ.setdefault("DRJIT_LIBLLVM_PATH", lib)
-    import drjit as dr
-    import mitsuba as mi
-
-    if want in ("auto", "llvm_ad_rgb"):
-        try:
-            mi.set_variant("llvm_ad_rgb")
-            dr.eval(mi.Float([1.0, 2.0]) * 2.0)        # raises if the LLVM backend is inactive
-            return mi, "llvm_ad_rgb"
-        except Exception:                              # noqa: BLE001  (any failure: fall back)
-            if want == "llvm_ad_rgb":
-                raise
-    mi.set_variant("scalar_rgb")
-    return mi, "scalar_rgb"
 
 
 # ----------------------------------------------------------------------------- geometry

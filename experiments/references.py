@@ -39,6 +39,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import mitsuba_scene as ms  # noqa: E402
+import mitsuba_variant  # noqa: E402
 import reference_materials as rm  # noqa: E402
 from model.render import prepare  # noqa: E402
 from model.scene import SceneError, loads_scene  # noqa: E402
@@ -238,7 +239,7 @@ def render_tiny(name: str = "masonry", view: int = 0, size: int = 32, spp: int =
                 seed: int = 0, variant: str = "auto") -> np.ndarray:
     """(size, size, 3) float64 linear radiance of view `view` of folder `name`, rendered as
     the full set is (same geometry, materials, lights, passes), small: for tests."""
-    mi, _ = ms.select_variant(variant)
+    mi, _ = mitsuba_variant.select_variant(variant)
     return render_view(mi, folder_scenes(mi, name, size), views_of(name)[view], size, spp,
                        seed)["rgb"]
 
@@ -346,7 +347,7 @@ def main(argv=None) -> None:
     ap.add_argument("--variant", default="auto", choices=("auto", "llvm_ad_rgb", "scalar_rgb"))
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    mi, variant = ms.select_variant(args.variant)
+    mi, variant = mitsuba_variant.select_variant(args.variant)
     print(f"mitsuba {mi.__version__}, variant {variant}", flush=True)
     index_path = args.out / "references.json"
     index = json.loads(index_path.read_text()) if index_path.exists() else {"folders": {}}

@@ -1,15 +1,19 @@
 """The Mitsuba 3 reference set (experiments/references.py, examples/references/).
 
-A tiny render (32x32, one material view) is made again and compared with the committed one
-(Mitsuba comes with `pip install -e '.[references]'`; without it that test skips, except in
-CI (CI set), where a missing mitsuba is a failure), and the committed targets are checked:
-16-bit, consistent with their sRGB copies and scene files, masks on the GL mesh.
+A tiny render (32x32, one material view) is made again, in a process of its own, and compared
+with the committed one, with the variant this machine picks and with an LLVM older than 19
+named (Mitsuba comes with `pip install -e '.[references]'`; without it those tests skip,
+except in CI (CI set), where a missing mitsuba is a failure), and the committed targets are
+checked: 16-bit, consistent with their sRGB copies and scene files, masks on the GL mesh.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
+import re
+import subprocess
 import sys
 import tomllib
 from pathlib import Path
@@ -22,21 +26,38 @@ REFS = ROOT / "examples" / "references"
 sys.path.insert(0, str(ROOT / "experiments"))
 
 
-@pytest.fixture(scope="module")
-def references():
-    """experiments/references.py, once mitsuba is known to import."""
-    try:
-        import mitsuba  # noqa: F401
-    except ImportError as e:
+_CHILD = """
+import json, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+import mitsuba_variant, references
+_, variant = mitsuba_variant.select_variant()
+np.save(sys.argv[3], references.render_tiny(**json.loads(sys.argv[2])))
+print(json.dumps(dict(variant=variant)))
+"""
+
+
+def render_tiny_apart(tmp_path, **env) -> tuple[np.ndarray, str, str]:
+    """tiny.json's render (references.render_tiny, variant "auto") in a process of its own,
+    with `env` added to this one's environment, so that an abort inside Mitsuba is this
+    test's failure, with the child's stderr, not a dead test worker. Skips without
+    mitsuba (outside CI). Returns the image, the variant picked and the child's stderr."""
+    if importlib.util.find_spec("mitsuba") is None:
         if os.environ.get("CI"):
-            raise AssertionError("mitsuba is required in CI: pip install -e '.[references]'") from e
-        pytest.skip(f"mitsuba is not installed ({e}); pip install -e '.[references]'")
-    import references as refs
+            raise AssertionError("mitsuba is required in CI: pip install -e '.[references]'")
+        pytest.skip("mitsuba is not installed; pip install -e '.[references]'")
+    meta = json.loads((REFS / "tiny" / "tiny.json").read_text())
+    out = tmp_path / "tiny.npy"
+    proc = subprocess.run([sys.executable, "-c", _CHILD, str(ROOT / "experiments"),
+                           json.dumps(meta["args"]), str(out)], env={**os.environ, **env},
+                          capture_output=True, text=True, timeout=600)
+    died = f" (signal {-proc.returncode})" if proc.returncode < 0 else ""
+    assert proc.returncode == 0, f"the Mitsuba render exited {proc.returncode}{died}:\n" + \
+        "\n".join(proc.stderr.splitlines()[-30:])
+    return np.load(out), json.loads(proc.stdout.splitlines()[-1])["variant"], proc.stderr
 
-    return refs
 
-
-def test_tiny_render_agrees_with_the_committed_one(references):
+def assert_agrees_with_the_committed_render(new: np.ndarray) -> None:
     """Any variant (llvm_ad_rgb or scalar_rgb) draws other random numbers than the committed
     render's, so the images differ by Monte Carlo noise: tiny.json holds its level, the RMS
     difference of two renders with different seeds. Two independent renders differ by about
@@ -45,12 +66,47 @@ def test_tiny_render_agrees_with_the_committed_one(references):
     mean by about 0.1 %)."""
     meta = json.loads((REFS / "tiny" / "tiny.json").read_text())
     ref = np.load(REFS / "tiny" / "render.npy").astype(np.float64)
-    new = references.render_tiny(**meta["args"])
     assert new.shape == ref.shape == (meta["args"]["size"],) * 2 + (3,)
     rms = float(np.sqrt(np.mean((new - ref) ** 2)))
     assert rms <= 1.5 * meta["noise_rms"] + 1e-7, (rms, meta["noise_rms"])
     assert abs(new.mean() - ref.mean()) <= 0.01 * ref.mean()
     assert ref.max() > 10 * meta["noise_rms"]                 # the committed render is no blank
+
+
+def test_tiny_render_agrees_with_the_committed_one(tmp_path):
+    """The render with the variant this machine picks (llvm_ad_rgb with an LLVM >= 19)."""
+    new, variant, _ = render_tiny_apart(tmp_path)
+    assert variant in ("llvm_ad_rgb", "scalar_rgb")
+    assert_agrees_with_the_committed_render(new)
+
+
+def older_llvm() -> str | None:
+    """A libLLVM older than 19 that Dr.Jit's LLVM backend starts on (>= 15): the one
+    libOSMesa links (libosmesa6 brings libLLVM-15.so.1 on Debian 12), else any installed."""
+    from mitsuba_variant import installed_llvm, name_version
+
+    found = subprocess.run(["ldconfig", "-p"], capture_output=True, text=True).stdout
+    osmesa = re.findall(r"libOSMesa\.so\S* .*=> (\S+)", found)
+    linked = subprocess.run(["ldd", osmesa[0]], capture_output=True, text=True).stdout \
+        if osmesa else ""
+    candidates = re.findall(r"=> (\S*libLLVM\S*)", linked) + list(installed_llvm())
+    return next((p for p in candidates if 15 <= (name_version(p) or 0) < 19), None)
+
+
+def test_an_llvm_older_than_19_gets_scalar_rgb_and_renders(tmp_path):
+    """DRJIT_LIBLLVM_PATH naming OSMesa's LLVM 15 (with which llvm_ad_rgb passes a probe and
+    aborts the first render): scalar_rgb, one line on stderr naming the library and its
+    version, and the render agrees with the committed one."""
+    from mitsuba_variant import name_version
+
+    lib = older_llvm()
+    if lib is None:
+        pytest.skip("no libLLVM 15..18 installed (libosmesa6 brings one)")
+    new, variant, stderr = render_tiny_apart(tmp_path, DRJIT_LIBLLVM_PATH=lib)
+    assert variant == "scalar_rgb"
+    why = [line for line in stderr.splitlines() if line.startswith("mitsuba: scalar_rgb")]
+    assert len(why) == 1 and lib in why[0] and f"LLVM {name_version(lib)}." in why[0], stderr
+    assert_agrees_with_the_committed_render(new)
 
 
 def _views():
