@@ -15,13 +15,14 @@ antialiased, or a shadow mask), and, for an RGBA target, only its opaque pixels 
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
 
-from ..tables.io import read_image
+from ..tables.io import lossy_format, read_image
 from .color import linear_to_srgb
 
 
@@ -79,6 +80,7 @@ def load_target(scene, i: int, given=None, mask=None) -> Target:
         except ValueError as e:
             raise FitError(str(e)) from None
         values = img.rgb
+        _warn_if_lossy(source)
         opaque = None if img.alpha is None else img.alpha >= 1.0
         if opaque is not None and not opaque.any():
             raise FitError(f"{source}: every pixel of the RGBA target is transparent "
@@ -98,6 +100,20 @@ def load_target(scene, i: int, given=None, mask=None) -> Target:
     if counted is None:
         counted = np.ones((scene.height, scene.width), bool)
     return Target(values, view.encoding, counted, source)
+
+
+def _warn_if_lossy(source: Path) -> None:
+    """A FitWarning naming a lossy target file: what its intervals then mean."""
+    from .problem import FitWarning
+
+    kind = lossy_format(source)
+    if kind is not None:
+        warnings.warn(f"{source}: a lossy {kind} target: its block artifacts are errors that "
+                      "neighboring pixels share and that do not average out, so the 95% "
+                      "intervals, which assume independent pixel errors, are too narrow and "
+                      "often miss the truth; calib.results.lossy.codec_intervals(fit) gives "
+                      "intervals that run the codec again (docs/fitting.md), or fit a "
+                      "lossless PNG or TIFF", FitWarning, stacklevel=4)
 
 
 def load_mask(scene, i: int, given=None) -> np.ndarray | None:

@@ -147,6 +147,25 @@ def _read_png16(path: Path) -> np.ndarray:
                                                                        info["planes"])
 
 
+LOSSY = {"JPEG": "JPEG", "MPO": "JPEG", "WEBP": "WebP", "JPEG2000": "JPEG 2000"}
+LOSSY_SUFFIXES = {".jpg": "JPEG", ".jpeg": "JPEG", ".jpe": "JPEG", ".jfif": "JPEG",
+                  ".webp": "WebP", ".jp2": "JPEG 2000", ".j2k": "JPEG 2000", ".avif": "AVIF",
+                  ".heic": "HEIC", ".heif": "HEIC", ".jxl": "JPEG XL"}
+
+
+def lossy_format(path) -> str | None:
+    """The lossy format of an image file ("JPEG", "WebP", ...), as Pillow identifies it from
+    its content (a JPEG named .png is a JPEG), else from its suffix; None for a lossless one
+    (PNG, TIFF, EXR, ...). Every WebP counts: Pillow cannot cheaply tell a lossless one."""
+    from PIL import Image as PILImage
+
+    try:
+        with PILImage.open(path) as img:
+            return LOSSY.get(img.format or "")
+    except Exception:  # noqa: BLE001  (not a format Pillow knows: judge by the name)
+        return LOSSY_SUFFIXES.get(Path(path).suffix.lower())
+
+
 def read_image(path, width: int, height: int, what: str = "target") -> Image:
     """The pixels of an 8- or 16-bit (or float) RGB(A) or gray image file, checked against
     the viewport; errors name the file and say what was expected."""
