@@ -35,10 +35,25 @@ PRIORS = ("thesis",)
 
 @dataclass
 class Fit:
-    """A finished fit: its `problem`, the `solution` of the last solve (with both solves'
-    steps and times when outliers were left out), the `start` values, the `diagnosis`, the
-    fitted `images` (H, W, 3) float64 per fitted view, the `outliers` (None: not looked for)
-    and per held-out view (scene index) its image errors (`holdout`) and image."""
+    """A finished fit, as `fit` returns it (docs/api.md).
+
+    Fields:
+        problem: the Problem fitted (calib.setup's; the one without the outliers when they
+            were left out).
+        solution: the Solution of the last solve: values, state, status, success, steps,
+            cost, times, the stages each solver ran (both solves' steps and times when
+            outliers were left out).
+        start: (n,) the physical start values, in `problem.params` order.
+        diagnosis: the Diagnosis: identifiability, standard errors, 95% intervals, profiles,
+            per-view image errors.
+        images: per fitted view, the fitted image (H, W, 3) float64 in [0, 1].
+        outliers: the Outliers (pixels no lighting explains), or None when not looked for.
+        holdout: {scene view index: image errors} per held-out view with a target.
+        holdout_images: {scene view index: (H, W, 3) float64 fitted image} per held-out view.
+
+    Properties: scene (problem.scene), values (solution.values: (n,) fitted values, labels in
+    diagnosis.labels), state (solution.state: the fitted State), success
+    (solution.success)."""
 
     problem: Problem
     solution: Solution
@@ -51,18 +66,22 @@ class Fit:
 
     @property
     def scene(self) -> Scene:
+        """The scene fitted (problem.scene), at its start values."""
         return self.problem.scene
 
     @property
     def values(self) -> np.ndarray:
+        """(n,) the fitted physical values, named by `diagnosis.labels`."""
         return self.solution.values
 
     @property
     def state(self) -> State:
+        """The fitted State (lighting, rig, views) with `values` in place."""
         return self.solution.state
 
     @property
     def success(self) -> bool:
+        """Whether the solve converged (solution.success)."""
         return self.solution.success
 
 
@@ -79,7 +98,11 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
     `prior_weight`; start: True for the shininess scan, False for the scene's values, or
     physical start values; outliers: leave out the pixels no lighting explains and solve
     again; profile: check each free shininess along its cost profile; progress: a callable
-    receiving the cost at every residual evaluation."""
+    receiving the cost at every residual evaluation.
+
+    Returns a Fit: problem, solution, start, diagnosis, images, outliers, holdout,
+    holdout_images, and the properties scene, values, state, success (help(calib.Fit),
+    docs/api.md)."""
     if isinstance(prior, str):
         if prior not in PRIORS:
             raise ValueError(f"prior {prior!r}; valid: {', '.join(PRIORS)}")

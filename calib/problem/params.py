@@ -60,6 +60,8 @@ class State(eqx.Module):
 
 
 def make_state(scene) -> State:
+    """The State of `scene`: its lighting, its rig (with the thesis rule's attenuation made a
+    value, so that it can be freed) and each view's exposure."""
     rig = scene.rig
     if rig is not None and rig.attenuation is None:  # materialize the rule so it can be freed
         rig = eqx.tree_at(lambda r: r.attenuation, rig, rig.atten(),

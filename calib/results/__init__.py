@@ -5,6 +5,7 @@
 - `diagnosis`: identifiability (gauges, values with no effect, flat profiles), standard
   errors and intervals;
 - `outliers`: the pixels no lighting explains, and the fit without them;
+- `lossy`: intervals for JPEG targets, by running the codec again at the fit;
 - `record`: REPORT.json and the fitted scene's `[fit]` table, written and read;
 - `plots`: target | fit | residual, and the cost per evaluation.
 """

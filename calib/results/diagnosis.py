@@ -44,11 +44,28 @@ Z95 = 1.959963984540054
 
 @dataclass
 class Diagnosis:
-    """Per value (n,): stderr, ci_low, ci_high (NaN where not identified), identified;
-    singular_values of the column-scaled J; unidentified: [{"strength", "combination"}];
-    no_effect: labels of values that change no counted pixel; flat: labels of values whose
-    cost profile is flat within the noise; profiles: {label: {"shininess", "delta"}} the
-    profile along each free shininess (Δcost/σ² on all pixels); views: per-view image errors."""
+    """What a fit can and cannot tell, as `diagnose` returns it (docs/api.md).
+
+    Fields (n = the number of free values):
+        labels: n names, e.g. "materials.steel.diffuse[r]", in the fit's value order.
+        values: (n,) the fitted physical values.
+        stderr: (n,) standard errors (the larger of σ²(JᵀJ)⁺ and the sandwich clustered by
+            triangle); NaN where not identified.
+        ci_low, ci_high: (n,) the 95% interval (widened to a shininess' profile interval,
+            cut to the value's bounds); NaN where not identified.
+        identified: (n,) bool: the images fix the value.
+        singular_values: the singular values of the column-scaled Jacobian, largest first.
+        unidentified: [{"strength": σ/σ_max, "combination": [[label, weight], ...]}] per
+            direction the images cannot see (a gauge).
+        no_effect: labels of the values that change no counted pixel.
+        sigma2: σ² = RSS / dof, the residual variance per pixel channel.
+        dof: degrees of freedom, counted pixel channels minus n (at least 1).
+        views: per fitted view, its image errors {"rmse_255", "delta_e_mean", "delta_e_p95",
+            "ssim", "saturated_target", "saturated_fit", "pixels"} (empty without images).
+        flat: labels of the shininess values whose cost profile is flat within the noise
+            (not identified, with their faces' specular).
+        profiles: {label: {"shininess": grid, "delta": Δcost/σ²}} the cost profile along
+            each free shininess."""
 
     labels: list
     values: np.ndarray
