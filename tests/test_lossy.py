@@ -9,7 +9,7 @@ import pytest
 from PIL import Image
 
 from calib import FitWarning, fit, setup
-from calib.results.lossy import JpegCodec, codec_intervals
+from calib.results.lossy import JpegCodec, codec_intervals, with_codec_intervals
 from examples.scenes import at_defaults, doc, scene
 from model import load_scene
 
@@ -65,3 +65,6 @@ def test_codec_intervals_find_the_jpeg_bias_and_hold_the_truth(tmp_path, gl):
     assert error > 1e-3 and corrected <= 0.5 * error, (error, corrected)
     assert np.all((ci.ci_low <= truth) & (truth <= ci.ci_high)), (ci.ci_low, truth, ci.ci_high)
     assert np.all(ci.ci_low <= result.values) and np.all(result.values <= ci.ci_high)
+    widened = with_codec_intervals(result).diagnosis
+    np.testing.assert_allclose(widened.ci_low, ci.ci_low, rtol=1e-6)
+    np.testing.assert_allclose(widened.ci_high, ci.ci_high, rtol=1e-6)

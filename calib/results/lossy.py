@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..problem.color import srgb_to_linear
 from ..problem.targets import FitError
 from ..solve import solve
 from .diagnosis import Z95
@@ -97,9 +98,19 @@ def codecs_of(problem) -> list:
     return out
 
 
+def _as_stored(image: np.ndarray, target, exposure: float) -> np.ndarray:
+    """A fitted display image as its view's target stores it: as is, or (linear) the
+    radiance that `exposure` brings to it (clipped pixels stay at the clip)."""
+    if target.encoding == "display":
+        return image
+    return np.asarray(srgb_to_linear(np.clip(image, 0.0, 1.0)), np.float64) / exposure
+
+
 def codec_intervals(result, codecs=None, shifts: int = 8, max_steps: int = 200) -> CodecIntervals:
     """The codec-aware intervals (the module's docstring) of a calib.fit Fit (its problem,
-    solution, diagnosis and images) whose display targets include JPEG files. `codecs`:
+    solution, diagnosis and images) whose display targets include JPEG files (the other
+    views keep the fitted images as their targets, so only the codec moves the refits).
+    `codecs`:
     per fitted view a JpegCodec or None (default: read from the target files); `shifts`:
     K, 1..16 offsets of the block grid."""
     from model.render import to_uint8
@@ -117,10 +128,12 @@ def codec_intervals(result, codecs=None, shifts: int = 8, max_steps: int = 200) 
     values = np.asarray(solution.values, np.float64)
     images = result.images or fitted_images(problem, solution.state)
     frames = [np.asarray(to_uint8(img)) for img in images]
+    exact = [_as_stored(img, target, problem.exposure(i, solution.state))
+             for i, (img, target) in enumerate(zip(images, problem.targets))]
     refits = []
     for offset in OFFSETS[:shifts]:
-        targets = [img if codec is None else codec(frame, offset)
-                   for img, frame, codec in zip(images, frames, codecs)]
+        targets = [same if codec is None else codec(frame, offset)
+                   for same, frame, codec in zip(exact, frames, codecs)]
         r = solve(problem.with_targets(targets), max_steps=max_steps, start=values)
         refits.append(np.asarray(r.values, np.float64))
     refits = np.array(refits)
@@ -132,3 +145,13 @@ def codec_intervals(result, codecs=None, shifts: int = 8, max_steps: int = 200) 
     hi = np.maximum(values - bias + Z95 * se, values)
     lo, hi = np.maximum(lo, bounds[:, 0]), np.minimum(hi, bounds[:, 1])
     return CodecIntervals(list(diagnosis.labels), bias, spread, se, lo, hi, refits)
+
+
+def with_codec_intervals(result, **options):
+    """The Fit `result` with its diagnosis' stderr, ci_low and ci_high replaced by
+    codec_intervals(result, **options)' (the values stay the fit's)."""
+    from dataclasses import replace
+
+    ci = codec_intervals(result, **options)
+    return replace(result, diagnosis=replace(result.diagnosis, stderr=ci.stderr,
+                                             ci_low=ci.ci_low, ci_high=ci.ci_high))
