@@ -33,7 +33,7 @@ from .solve.start import initial_values
 PRIORS = ("thesis",)
 
 
-@dataclass
+@dataclass(slots=True)
 class Fit:
     """A finished fit, as `fit` returns it (docs/api.md).
 

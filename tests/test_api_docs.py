@@ -81,11 +81,12 @@ def test_every_public_name_is_documented(mod, name):
 @pytest.mark.parametrize("cls", [calib.Fit, calib.Diagnosis], ids=["Fit", "Diagnosis"])
 def test_every_field_of_fit_and_diagnosis_is_documented(cls):
     """Each dataclass field (and each property of Fit) is in docs/api.md's section of the
-    class and named in the class's docstring, which help(calib.Fit) shows."""
+    class, named in the class's docstring, which help(calib.Fit) shows, and in dir(cls)."""
     text, doc = section(f"calib.{cls.__name__}"), inspect.getdoc(cls)
     names = [f.name for f in dataclasses.fields(cls)]
     names += [k for k, v in vars(cls).items() if isinstance(v, property)]
     for name in names:
         assert f"`{name}`" in text, f"docs/api.md's {cls.__name__} lacks `{name}`"
         assert re.search(rf"\b{name}\b", doc), f"{cls.__name__}'s docstring lacks {name}"
+        assert name in dir(cls)
     assert "Fit" in inspect.getdoc(calib.fit).split("Returns", 1)[-1]

@@ -42,7 +42,7 @@ from .errors import image_errors
 Z95 = 1.959963984540054
 
 
-@dataclass
+@dataclass(slots=True)
 class Diagnosis:
     """What a fit can and cannot tell, as `diagnose` returns it (docs/api.md).
 
