@@ -104,15 +104,19 @@ def llvm_decision() -> str | None:
             dr.eval(mi.Float([1.0, 2.0]) * 2.0)
         except Exception as e:                         # noqa: BLE001  (any failure: refuse)
             why = f"llvm_ad_rgb failed its probe ({type(e).__name__}: {e})"
-    if why is not None:
-        print(f"mitsuba: scalar_rgb, not llvm_ad_rgb: {why}", file=sys.stderr, flush=True)
     return why
+
+
+@functools.cache
+def say_why(why: str) -> None:
+    """The one line on stderr (once a process) saying why "auto" picked scalar_rgb."""
+    print(f"mitsuba: scalar_rgb, not llvm_ad_rgb: {why}", file=sys.stderr, flush=True)
 
 
 def select_variant(want: str = "auto"):
     """Import mitsuba and set a variant: "scalar_rgb"; "llvm_ad_rgb" (an error naming the
     reason if its LLVM is older than 19 or the backend fails a probe); or "auto": llvm_ad_rgb
-    where it may run, else scalar_rgb (llvm_decision says why on stderr, once a process).
+    where it may run, else scalar_rgb and one line on stderr (once a process) saying why.
     Returns (mitsuba module, variant name)."""
     if want not in VARIANTS:
         raise ValueError(f"Mitsuba variant {want!r}: one of {', '.join(VARIANTS)}")
@@ -121,6 +125,8 @@ def select_variant(want: str = "auto"):
         raise RuntimeError(f"Mitsuba variant llvm_ad_rgb: {why}")
     import mitsuba as mi
 
+    if want == "auto" and why is not None:
+        say_why(why)
     variant = "llvm_ad_rgb" if why is None else "scalar_rgb"
     mi.set_variant(variant)
     return mi, variant

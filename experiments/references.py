@@ -347,7 +347,10 @@ def main(argv=None) -> None:
     ap.add_argument("--variant", default="auto", choices=("auto", "llvm_ad_rgb", "scalar_rgb"))
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    mi, variant = mitsuba_variant.select_variant(args.variant)
+    try:
+        mi, variant = mitsuba_variant.select_variant(args.variant)
+    except RuntimeError as e:                   # llvm_ad_rgb asked for where it would abort
+        sys.exit(f"references.py: {e}")
     print(f"mitsuba {mi.__version__}, variant {variant}", flush=True)
     index_path = args.out / "references.json"
     index = json.loads(index_path.read_text()) if index_path.exists() else {"folders": {}}
