@@ -109,6 +109,22 @@ def test_an_llvm_older_than_19_gets_scalar_rgb_and_renders(tmp_path):
     assert_agrees_with_the_committed_render(new)
 
 
+def test_the_llvm_rule_reads_versions_from_names_and_from_dr_jit():
+    """Where no LLVM 19 is installed, the rule itself: the major version in Debian's and
+    LLVM's file names, LLVM 19.1 accepted, 15.0.6 and a backend that did not start refused
+    with the library named."""
+    from mitsuba_variant import llvm_refusal, name_version
+
+    assert [name_version(p) for p in ("/usr/lib/x86_64-linux-gnu/libLLVM-15.so.1",
+                                      "/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1",
+                                      "/usr/lib/llvm-19/lib/libLLVM.so", "/opt/libfoo.so")] \
+        == [15, 19, 19, None]
+    assert llvm_refusal("/usr/lib/libLLVM.so.19.1", (19, 1, 0)) is None
+    why = llvm_refusal("/usr/lib/libLLVM-15.so.1", (15, 0, 6))
+    assert "/usr/lib/libLLVM-15.so.1" in why and "LLVM 15.0.6" in why and "19" in why
+    assert "did not start" in llvm_refusal(None, None)
+
+
 def _views():
     index = json.loads((REFS / "references.json").read_text())
     return [(name, v["view"]) for name, f in index["folders"].items() for v in f["views"]]
