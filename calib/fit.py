@@ -26,6 +26,7 @@ from .problem.targets import load_target
 from .results.diagnosis import Diagnosis, diagnose
 from .results.errors import image_errors
 from .results.images import fitted_images, view_image
+from .results.lossy import codecs_of, with_codec_intervals
 from .results.outliers import Outliers, find, refit
 from .solve.least_squares import Solution, solve
 from .solve.multistart import best_of_starts
@@ -159,6 +160,8 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
     diagnosis = diagnose(solution, images=images, profile=profile and solution.success)
     result = Fit(problem, solution, np.asarray(start), diagnosis, images, found, notes=notes,
                  failure=failure)
+    if result.success and any(codecs_of(problem)):     # JPEG targets: the codec's intervals
+        result = with_codec_intervals(result)
     for i, view in enumerate(scene.views):
         if view.holdout and view.target is not None:
             target = load_target(scene, i)

@@ -65,6 +65,9 @@ def test_codec_intervals_find_the_jpeg_bias_and_hold_the_truth(tmp_path, gl):
     assert error > 1e-3 and corrected <= 0.5 * error, (error, corrected)
     assert np.all((ci.ci_low <= truth) & (truth <= ci.ci_high)), (ci.ci_low, truth, ci.ci_high)
     assert np.all(ci.ci_low <= result.values) and np.all(result.values <= ci.ci_high)
+    # calib.fit gave the JPEG fit the codec's intervals itself: they hold the truth too
+    own = result.diagnosis
+    assert np.all((own.ci_low <= truth) & (truth <= own.ci_high)), (own.ci_low, truth, own.ci_high)
     widened = with_codec_intervals(result).diagnosis
     np.testing.assert_allclose(widened.ci_low, ci.ci_low, rtol=1e-6)
     np.testing.assert_allclose(widened.ci_high, ci.ci_high, rtol=1e-6)

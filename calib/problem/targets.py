@@ -117,9 +117,10 @@ def _warn_if_lossy(source: Path) -> None:
         warnings.warn(f"{source}: a lossy {kind} target: its block artifacts are errors that "
                       "neighboring pixels share and that do not average out, so the 95% "
                       "intervals, which assume independent pixel errors, are too narrow and "
-                      "often miss the truth; calib.results.lossy.codec_intervals(fit) gives "
-                      "intervals that run the codec again (docs/fitting.md), or fit a "
-                      "lossless PNG or TIFF", FitWarning, stacklevel=4)
+                      "often miss the truth; for a JPEG the fit's intervals therefore come "
+                      "from running the codec again at the fit (docs/fitting.md, lossy "
+                      "targets), other lossy formats keep them as they are; a lossless PNG "
+                      "or TIFF avoids both", FitWarning, stacklevel=4)
 
 
 def load_mask(scene, i: int, given=None) -> np.ndarray | None:
