@@ -3,6 +3,9 @@
     calib render SCENE.toml -o OUT.png [--view N] [--backend model|opengl]
     calib fit SCENE.toml [--target IMG.png] [--free PATTERN]... [--tie PATTERN]... -o FITTED.toml [--report REPORT.json]
     calib export SCENE.toml --format c|toml|json|csv|md -o FILE [--force]
+    calib diff GOLDEN NEW [--tolerances FILE] [--alpha A] [--mode both|tolerance|stats]
+               [--format text|json|junit] [-o FILE]          exit 0 same, 1 drift, 2 trouble
+    calib check SCENE.toml [--against GOLDEN [--update]] [--images DIR [--update]] [thresholds]
 
 Every expected failure (a bad scene, target, pattern or output) is one line on stderr naming
 the file and key, exit status 2; an unexpected one is one line too, exit status 1, with the
@@ -191,6 +194,36 @@ def cmd_fit(args) -> int:
     return 0
 
 
+def _write_or_print(text: str, output) -> None:
+    from .tables.io import atomic_write
+
+    if output is None:
+        sys.stdout.write(text)
+    else:
+        atomic_write(output, text)
+
+
+def cmd_diff(args) -> int:
+    from .check import compare
+
+    result = compare(args.golden, args.new, tolerances=args.tolerances, alpha=args.alpha,
+                     mode=args.mode)
+    rendered = {"text": result.text, "json": result.json, "junit": result.junit}[args.format]()
+    _write_or_print(rendered, args.output)
+    if args.output is not None or args.format != "text":
+        for w in result.warnings:
+            print(f"calib diff: warning: {w}", file=sys.stderr)
+        print(result.summary + (f"; wrote {args.output}" if args.output else ""),
+              file=sys.stderr)
+    return 0 if result.ok else 1
+
+
+def cmd_check(args) -> int:
+    from .check.rerun import run_check
+
+    return run_check(args)
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -198,6 +231,26 @@ def _positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"{value} must be at least 1")
+    return value
+
+
+def _fraction(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0 < value < 1:
+        raise argparse.ArgumentTypeError(f"{text} must lie in (0, 1)")
+    return value
+
+
+def _nonnegative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number >= 0")
     return value
 
 
@@ -269,7 +322,49 @@ def parser() -> argparse.ArgumentParser:
     e.add_argument("--view", type=int, default=0,
                    help="the view whose rig lights are exported (default 0)")
     e.set_defaults(run=cmd_export)
+    _check_parsers(sub, common)
     return p
+
+
+def _compare_options(parser) -> None:
+    parser.add_argument("--tolerances", type=Path, metavar="FILE",
+                        help='TOML of path patterns: "materials.*.shininess" = { rtol = 0.01 }')
+    parser.add_argument("--alpha", type=_fraction, default=0.05,
+                        help="family-wise significance level of the Holm-corrected z-scores "
+                             "(default 0.05)")
+    parser.add_argument("--mode", choices=("both", "tolerance", "stats"), default="both",
+                        help="a component drifts when beyond tolerance and significant "
+                             "(both, default), or by either alone")
+    parser.add_argument("--format", choices=("text", "json", "junit"), default="text")
+    parser.add_argument("-o", "--output", type=Path, help="write the comparison here")
+
+
+def _check_parsers(sub, common) -> None:
+    from .check.thresholds import add_threshold_options
+
+    d = sub.add_parser("diff", help="compare two fits (FITTED.toml or REPORT.json): exit 0 "
+                       "same, 1 drift, 2 trouble", parents=[common])
+    d.add_argument("golden", type=Path, help="the golden FITTED.toml or REPORT.json")
+    d.add_argument("new", type=Path, help="the new FITTED.toml or REPORT.json")
+    _compare_options(d)
+    d.set_defaults(run=cmd_diff)
+    c = sub.add_parser("check", help="re-fit a scene and compare with a golden, or score a scene "
+                       "(or preset file) against its targets or stored images", parents=[common])
+    c.add_argument("scene", type=Path, help="SCENE.toml, or a preset file (presets_measured.toml)")
+    c.add_argument("--against", type=Path, metavar="GOLDEN",
+                   help="re-fit with the golden's recorded options and compare with it")
+    c.add_argument("--images", type=Path, metavar="DIR",
+                   help="compare every view's render with the stored DIR/viewN.png "
+                        "(DIR/PRESET/viewN.png for a preset file)")
+    c.add_argument("--artifacts", type=Path, metavar="DIR", help="where the expected, obtained "
+                   "and difference images of failing views go (default: DIR/failed)")
+    c.add_argument("--update", action="store_true",
+                   help="rewrite the golden (or the stored images) instead of comparing")
+    c.add_argument("--backend", choices=("model", "opengl"), default="model",
+                   help="render --images views with the JAX model (default) or real OpenGL")
+    _compare_options(c)
+    add_threshold_options(c)
+    c.set_defaults(run=cmd_check)
 
 
 def expected_errors() -> tuple:

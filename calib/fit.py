@@ -37,8 +37,9 @@ PRIORS = ("thesis",)
 class Fit:
     """A finished fit: its `problem`, the `solution` of the last solve (with both solves'
     steps and times when outliers were left out), the `start` values, the `diagnosis`, the
-    fitted `images` (H, W, 3) float64 per fitted view, the `outliers` (None: not looked for)
-    and per held-out view (scene index) its image errors (`holdout`) and image."""
+    fitted `images` (H, W, 3) float64 per fitted view, the `outliers` (None: not looked for),
+    per held-out view (scene index) its image errors (`holdout`) and image, and the `options`
+    the fit ran with (free, tie, loss, solver, ...: what `calib check` re-runs)."""
 
     problem: Problem
     solution: Solution
@@ -48,6 +49,7 @@ class Fit:
     outliers: Outliers | None = None
     holdout: dict = field(default_factory=dict)
     holdout_images: dict = field(default_factory=dict)
+    options: dict = field(default_factory=dict)
 
     @property
     def scene(self) -> Scene:
@@ -80,6 +82,8 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
     physical start values; outliers: leave out the pixels no lighting explains and solve
     again; profile: check each free shininess along its cost profile; progress: a callable
     receiving the cost at every residual evaluation."""
+    start_given = start
+    prior_name = prior if isinstance(prior, str) or prior is None else "state"
     if isinstance(prior, str):
         if prior not in PRIORS:
             raise ValueError(f"prior {prior!r}; valid: {', '.join(PRIORS)}")
@@ -100,7 +104,12 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
             images = fitted_images(problem, solution.state)
     # (a solve that did not converge is diagnosed where it stopped; profiles there say little)
     diagnosis = diagnose(solution, images=images, profile=profile and solution.success)
-    result = Fit(problem, solution, np.asarray(start), diagnosis, images, found)
+    result = Fit(problem, solution, np.asarray(start), diagnosis, images, found, options={
+        "free": list(free), "tie": list(tie), "loss": loss, "full": full,
+        "dtype": str(np.dtype(dtype)), "prior": prior_name, "prior_weight": prior_weight,
+        "solver": solver, "max_steps": max_steps,
+        "start": start_given if isinstance(start_given, bool) else "values",
+        "outliers": outliers, "profile": profile, "targets": "scene" if targets is None else "given"})
     for i, view in enumerate(scene.views):
         if view.holdout and view.target is not None:
             target = load_target(scene, i)

@@ -1,7 +1,7 @@
-"""The record a fit leaves, written and read here only: REPORT.json and the `[fit]` table of
-the fitted scene file (FITTED.toml: the input scene with the fitted values in place, so that
-`calib render FITTED.toml` shows the fit). Both carry one schema version; their dates come
-from one clock, which honours SOURCE_DATE_EPOCH (reproducible files).
+"""The record a fit leaves, from a calib.fit.Fit: REPORT.json's content and the fitted scene
+file (FITTED.toml: the input scene with the fitted values in place, so that `calib render
+FITTED.toml` shows the fit, and its `[fit]` table). The record's schema, clock, hashes, its
+writing and reading are calib.tables.record's (re-exported here).
 
     report(fit) -> dict                 write_report(path, report(fit))
     fitted_scene_text(fit, out) -> str  read_fit(path) -> the [fit] table or None
@@ -9,43 +9,17 @@ from one clock, which honours SOURCE_DATE_EPOCH (reproducible files).
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
-import time
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
-from ..tables.export import toml_text
-from ..tables.io import atomic_write
-from ..tables.numbers import f32_float
-from ..tables.presets import TableError
+from ..tables.numbers import f32_float, toml_text
+from ..tables.record import (SCHEMA, SCHEMAS, RecordError, fit_table, now,  # noqa: F401
+                             provenance, read_fit, sha256, write_report)
 from .errors import summary
-
-SCHEMA = 1
-SCHEMAS = (1,)          # versions of REPORT.json and [fit] that read_fit reads
-UNCERTAINTY = ("value", "stderr", "ci_low", "ci_high", "identified")
-
-
-class RecordError(TableError):
-    """A [fit] table that cannot be read; the message names the file."""
-
-
-def now() -> str:
-    """The time a record is written, UTC, ISO 8601: SOURCE_DATE_EPOCH if set, else now."""
-    epoch = os.environ.get("SOURCE_DATE_EPOCH")
-    try:
-        t = float(epoch) if epoch else time.time()
-    except ValueError:
-        raise RecordError(f"SOURCE_DATE_EPOCH = {epoch!r}: expected seconds since 1970") from None
-    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t))
-
-
-def sha256(path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def _none_if_nan(xs) -> list:
@@ -73,6 +47,8 @@ def report(fit) -> dict:
     rep = {
         "schema": SCHEMA, "toolkit": __version__, "date": now(),
         "scene": None if fit.scene.path is None else str(fit.scene.path),
+        "provenance": provenance(),
+        "options": fit.options,
         "targets": [{"path": str(t.source), "sha256": sha256(t.source)}
                     for t in problem.targets if t.source is not None],
         "solver": {"name": sol.solver, "status": sol.status, "success": sol.success,
@@ -97,10 +73,6 @@ def report(fit) -> dict:
         rep["outliers"] = {"pixels": o.pixels, "fraction": o.fraction,
                            "threshold_255": 255 * o.threshold, "excluded": o.excluded}
     return rep
-
-
-def write_report(path, rep: dict) -> None:
-    atomic_write(path, json.dumps(rep, indent=2) + "\n")
 
 
 def _table_of(doc: dict, path, first_light: int) -> dict:
@@ -135,43 +107,5 @@ def fitted_scene_text(fit, out_path) -> str:
         for k in ("target", "mask"):
             if k in view:
                 view[k] = rebase(view[k])
-    rep = report(fit)
-    nan = lambda v: [float("nan") if x is None else x for x in v]
-    doc["fit"] = {"schema": SCHEMA, "toolkit": __version__, "date": rep["date"],
-                  "scene": str(scene_path), "targets": rep["targets"],
-                  "status": rep["solver"]["status"], "steps": rep["solver"]["steps"],
-                  "loss": rep["solver"]["loss"], "image_errors": rep["image_errors"],
-                  **({"holdout_errors": rep["holdout_errors"]} if fit.holdout else {}),
-                  "parameters": {p: {"value": e["value"], "stderr": nan(e["stderr"]),
-                                     "ci_low": nan(e["ci_low"]), "ci_high": nan(e["ci_high"]),
-                                     "identified": e["identified"]}
-                                 for e in rep["parameters"].values() for p in e["paths"]}}
+    doc["fit"] = fit_table(report(fit), scene_path)
     return toml_text(doc)
-
-
-def read_fit(path) -> dict | None:
-    """The validated `[fit]` table of a fitted scene file, or None. Parameter entries have every
-    field as a list (a scalar parameter is a list of one)."""
-    path = Path(path)
-    try:
-        with open(path, "rb") as f:
-            fit = tomllib.load(f).get("fit")
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise RecordError(f"{path}: cannot read the fitted scene ({e})") from None
-    if fit is None:
-        return None
-    if not isinstance(fit, dict):
-        raise RecordError(f"{path}: [fit] must be a table")
-    if fit.get("schema") not in SCHEMAS or isinstance(fit.get("schema"), bool):
-        raise RecordError(f"{path}: [fit].schema = {fit.get('schema')!r} is not a supported "
-                          f"version; supported versions: {', '.join(map(str, SCHEMAS))}")
-    params, entries = {}, fit.get("parameters", {})
-    if not isinstance(entries, dict):
-        raise RecordError(f"{path}: [fit.parameters] must be a table of parameter paths")
-    for name, entry in entries.items():
-        bad = set(entry) - set(UNCERTAINTY) if isinstance(entry, dict) else {"(not a table)"}
-        if bad or "value" not in entry:
-            raise RecordError(f"{path}: [fit.parameters.{name!r}] needs 'value' and may have "
-                              f"{', '.join(UNCERTAINTY[1:])}; got {sorted(bad) or 'no value'}")
-        params[name] = {k: v if isinstance(v, list) else [v] for k, v in entry.items()}
-    return {**{k: v for k, v in fit.items() if k != "parameters"}, "parameters": params}

@@ -18,14 +18,11 @@ import json
 import re
 from pathlib import Path
 
-import numpy as np
-import tomli_w
-
 from model.fields import FIELDS, Field
 
 from ..problem.paths import Pattern
 from .io import OutputError, atomic_write
-from .numbers import f32_float, f32_repr
+from .numbers import f32_repr, plain, toml_text  # noqa: F401  (toml_text re-exported)
 from .presets import TableError
 from .table import SCHEMA, build_table, load_table  # noqa: F401  (re-exported)
 
@@ -156,26 +153,6 @@ def to_md(table: dict) -> str:
     return "\n".join(out) + "\n"
 
 
-def _plain(obj):
-    """`obj` with float32 arrays and scalars (a `load_table` result) as short Python floats."""
-    if isinstance(obj, dict):
-        return {k: _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple, np.ndarray)):
-        return [_plain(v) for v in obj]
-    return f32_float(obj) if isinstance(obj, np.floating) else obj
-
-
-_NUMBER_ARRAY = re.compile(r"\[\n((?:[ ]+(?:[-+0-9.eE]+|true|false),\n)+)[ ]*\]")
-
-
-def toml_text(doc: dict) -> str:
-    """`doc` as TOML (tomli_w), arrays of numbers or booleans on one line
-    (`diffuse = [0.6, 0.15, 0.1, 1.0]`)."""
-    return _NUMBER_ARRAY.sub(lambda m: "[" + ", ".join(
-        item.strip().rstrip(",") for item in m.group(1).splitlines()) + "]",
-        tomli_w.dumps(_plain(doc)))
-
-
 def to_toml(table: dict) -> str:
     """The document as TOML, with a comment line saying what it is (`toml_text`)."""
     return f"# calib parameter table, schema {SCHEMA}\n" + toml_text(table)
@@ -183,7 +160,7 @@ def to_toml(table: dict) -> str:
 
 def to_json(table: dict) -> str:
     """The document as JSON, indented."""
-    return json.dumps(_plain(table), indent=2) + "\n"
+    return json.dumps(plain(table), indent=2) + "\n"
 
 
 def dumps(table: dict, fmt: str, guard: str = "CALIB_PARAMETERS_H") -> str:

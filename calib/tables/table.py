@@ -5,8 +5,9 @@ fit); `load_table(path)` reads a TOML or JSON one back, numbers as float32. The 
 `schema = 1`:
 
     source      the exported scene file, its sha256, the view, toolkit version, date, shade model
-    fit         only for a fitted scene (its `[fit]` table): the input scene, the targets with
-                their sha256, toolkit, date, solver status, steps, loss, image_errors
+    fit         only for a fitted scene (its `[fit]` table, calib.tables.record): the input
+                scene, the targets with their sha256, toolkit, date, solver status, steps,
+                loss, image_errors, and (since 0.2) the fit's options and provenance
     light_model ambient, local_viewer, two_side
     materials   NAME -> ambient, diffuse, specular, emission (RGBA), shininess, optional back
     rig         only with a rig: its colors, factors, view_scale, falloff and effective attenuation
@@ -27,6 +28,7 @@ from model.scene import load_scene
 from .. import __version__
 from .numbers import f32_float
 from .presets import TableError, as_float32, values
+from .record import now, read_fit, sha256
 
 SCHEMA = 1
 SUPPORTED_SCHEMAS = (1,)       # versions of the table document that load_table reads
@@ -39,8 +41,6 @@ def _schema_error(path, got) -> TableError:
 
 def build_table(scene_path, view: int = 0) -> dict:
     """The schema-1 document of scene file `scene_path`, lights placed for view `view`."""
-    from ..results.record import now, read_fit, sha256
-
     path = Path(scene_path)
     scene = load_scene(path)
     if not 0 <= view < len(scene.views):

@@ -1,0 +1,20 @@
+"""Regression checks on fitted values, and on the images they render.
+
+- `compare`: the diff of two fits (FITTED.toml or REPORT.json), per component, with
+  tolerances and Holm-corrected z-scores; renderings as text, JSON and JUnit (`formats`);
+- `tolerances`: the tolerance file (path patterns -> atol, rtol);
+- `provenance`: what else differs between two records (software, scene, options, targets);
+- `images`: rendered views against stored images (ΔE00), the failing ones written out;
+- `rerun`: `calib check`: re-fit with a golden's options and compare, or score a scene (or a
+  preset file on its reference scenes) against its targets or stored images;
+- `plugin`: the pytest plugin (`calib_regression` fixture, `--calib-regen`).
+
+calib.testing holds the assertions built on these.
+"""
+
+from .compare import MODES, Comparison, Row, compare
+from .errors import CheckError
+from .tolerances import DEFAULTS, Tolerance, Tolerances, load_tolerances
+
+__all__ = ["CheckError", "Comparison", "DEFAULTS", "MODES", "Row", "Tolerance", "Tolerances",
+           "compare", "load_tolerances"]

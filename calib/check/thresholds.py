@@ -1,0 +1,3 @@
+"""placeholder"""
+def add_threshold_options(parser):
+    pass
