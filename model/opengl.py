@@ -252,3 +252,14 @@ def render_gl(scene, view: int = 0, lighting: Lighting | None = None) -> np.ndar
     if key not in _RENDERERS:
         _RENDERERS[key] = GLRenderer(*key)
     return _RENDERERS[key].render(scene, view, lighting)
+
+
+def gl_strings() -> dict:
+    """{"vendor", "renderer", "version"}: GL_VENDOR, GL_RENDERER and GL_VERSION of the OpenGL
+    that `render_gl` draws with (what a record of GL renders names)."""
+    key = next(iter(_RENDERERS), (1, 1))
+    if key not in _RENDERERS:
+        _RENDERERS[key] = GLRenderer(*key)
+    GL = _RENDERERS[key]._make_current()
+    return {name: GL.glGetString(getattr(GL, f"GL_{name.upper()}")).decode()
+            for name in ("vendor", "renderer", "version")}

@@ -168,17 +168,23 @@ def read_record(path) -> dict:
     except OSError as e:
         raise RecordError(f"{path}: cannot read it ({e.strerror or e})") from None
     if head == b"{":
-        rep = read_report(path)
-        params = _entries(path, ((p, e) for e in rep["parameters"].values() for p in e["paths"]))
-        solver = rep.get("solver", {})
-        kind, meta = "report", {**rep, "status": solver.get("status"), "loss": solver.get("loss")}
-    else:
-        meta = read_fit(path)
-        if meta is None:
-            raise RecordError(f"{path}: has no [fit] table: not a fitted scene file (calib fit "
-                              "-o FITTED.toml) nor a REPORT.json")
-        params = _entries(path, meta["parameters"].items())
-        kind = "fitted"
+        return report_record(read_report(path), path)
+    meta = read_fit(path)
+    if meta is None:
+        raise RecordError(f"{path}: has no [fit] table: not a fitted scene file (calib fit "
+                          "-o FITTED.toml) nor a REPORT.json")
+    return _record(path, "fitted", meta, _entries(path, meta["parameters"].items()))
+
+
+def report_record(rep: dict, path) -> dict:
+    """A report's content (REPORT.json's, or `calib.results.record.report(fit)`) in
+    `read_record`'s shape; `path` names it in messages."""
+    params = _entries(path, ((p, e) for e in rep["parameters"].values() for p in e["paths"]))
+    solver = rep.get("solver", {})
+    return _record(path, "report", {**rep, "status": solver.get("status")}, params)
+
+
+def _record(path, kind: str, meta: dict, params: dict) -> dict:
     return {"path": str(path), "kind": kind, "scene": meta.get("scene"),
             "targets": meta.get("targets", []), "options": meta.get("options"),
             "provenance": meta.get("provenance", {"toolkit": meta.get("toolkit")}),
