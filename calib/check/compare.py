@@ -130,16 +130,11 @@ def _holm(pvalues: list[float], alpha: float) -> list[bool]:
 
 
 def _pair_rows(path: str, g: dict, n: dict, tolerances: Tolerances) -> list[dict]:
-    """Unjudged rows (as dicts) of a parameter both sides have."""
-    rule, rows = tolerances.rule(path), []
-    size = max(len(g["value"]), len(n["value"]))
+    """Unjudged rows (as dicts) of a parameter both sides have (components only one side has,
+    if their counts differ, removed or added)."""
+    rule, rows, size = tolerances.rule(path), [], min(len(g["value"]), len(n["value"]))
+    rows += _one_side(path, g, "removed", size) + _one_side(path, n, "added", size)
     for i, name in enumerate(_components(path, size)):
-        if i >= len(g["value"]) or i >= len(n["value"]):
-            side = "golden" if i >= len(g["value"]) else "new"
-            rows.append(dict(name=name, parameter=path, golden=None, golden_se=None, new=None,
-                             new_se=None, delta=None, bound=None,
-                             verdict="added" if side == "golden" else "removed"))
-            continue
         gv, nv, gs, ns = g["value"][i], n["value"][i], g["stderr"][i], n["stderr"][i]
         row = dict(name=name, parameter=path, golden=gv, golden_se=gs, new=nv, new_se=ns,
                    delta=nv - gv, bound=rule.bound(gv))
@@ -156,11 +151,16 @@ def _pair_rows(path: str, g: dict, n: dict, tolerances: Tolerances) -> list[dict
     return rows
 
 
-def _one_side(path: str, e: dict, verdict: str) -> list[dict]:
+def _one_side(path: str, e: dict, verdict: str, first: int = 0) -> list[dict]:
+    """Rows of components `first`.. of parameter entry `e` that only one side has."""
     key, se = ("golden", "golden_se") if verdict == "removed" else ("new", "new_se")
-    return [dict(name=name, parameter=path, golden=None, golden_se=None, new=None, new_se=None,
-                 delta=None, bound=None, verdict=verdict, **{key: v, se: s})
-            for name, v, s in zip(_components(path, len(e["value"])), e["value"], e["stderr"])]
+    rows = []
+    for i, name in enumerate(_components(path, len(e["value"]))):
+        if i >= first:
+            row = dict(name=name, parameter=path, golden=None, golden_se=None, new=None,
+                       new_se=None, delta=None, bound=None, verdict=verdict)
+            rows.append({**row, key: e["value"][i], se: e["stderr"][i]})
+    return rows
 
 
 def _order(r: Row) -> tuple:

@@ -59,9 +59,10 @@ def fit_options(options: dict | None, golden) -> dict:
 
 
 def _writable(path: Path) -> None:
+    """OutputError for an existing file that is read-only (by its mode, even for root)."""
     from ..tables.io import OutputError
 
-    if path.exists() and not os.access(path, os.W_OK):
+    if path.exists() and (not os.access(path, os.W_OK) or not path.stat().st_mode & 0o222):
         raise OutputError(f"{path}: is read-only; not updated (the old file is untouched)")
 
 
