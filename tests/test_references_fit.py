@@ -18,6 +18,7 @@ from model.presets import preset_entry
 
 SCENE = Path(__file__).resolve().parents[1] / "examples" / "references" / "masonry" / "scene.toml"
 EXPOSURE = ["views[*].exposure"]
+PRESETS = Path(__file__).resolve().parents[1] / "model" / "presets_measured.toml"
 
 
 @pytest.fixture(scope="module")
@@ -54,6 +55,29 @@ def test_the_fit_reproduces_the_committed_preset(fits):
         width = np.nan_to_num(np.asarray(u["ci_high"], float) - np.asarray(u["ci_low"], float))
         tol = np.maximum(0.1 * width, 2e-3 * np.maximum(1.0, np.abs(want)))
         assert np.all(np.abs(got - want) <= tol), (field, got, want, tol)
+
+
+def test_the_committed_preset_reproduces_its_reference_images():
+    """`calib check model/presets_measured.toml`'s score of pbr_masonry: the preset on its
+    reference scene (examples/references/masonry, in place of the scene's material) against
+    the reference's targets, as its provenance recorded, the ΔE00 mean over the fitting views
+    and over the held-out views within 0.05 of the committed values (the fit that made them
+    left out 0.1 % of pixels no lighting explains, which this score counts: +0.02)."""
+    from calib.check.rerun import score_targets
+    from calib.check.subjects import subjects
+    from calib.check.thresholds import Thresholds
+
+    found = {s.label: s for s in subjects(PRESETS)}
+    assert {"pbr_masonry", "pbr_concrete", "pbr_wood", "pbr_steel"} <= set(found)
+    views, _ = score_targets(found["pbr_masonry"].scene, "pbr_masonry", Thresholds())
+    held = [v for v in views if "held out" in v.name]
+    fitted = [v for v in views if v not in held]
+    assert len(fitted) == 4 and len(held) == 2
+    pooled = lambda vs: (sum(v.errors["delta_e_mean"] * v.errors["pixels"] for v in vs)
+                         / sum(v.errors["pixels"] for v in vs))
+    recorded = preset_entry("materials", "pbr_masonry")["provenance"]
+    assert abs(pooled(fitted) - recorded["delta_e_fit_views"]) < 0.05
+    assert abs(pooled(held) - recorded["delta_e_held_out_views"]) < 0.05
 
 
 def test_the_references_notebook_runs(fits, notebook):

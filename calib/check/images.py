@@ -67,8 +67,8 @@ def score(name: str, obtained, expected, counted=None,
     counted = np.ones(got.shape[:2], bool) if counted is None else np.asarray(counted, bool)
     if not counted.any():
         raise CheckError(f"{name}: no pixel is counted (an empty mask)")
-    de = np.zeros(got.shape[:2])
-    de[counted] = delta_e(got[counted], want[counted])
+    # every pixel, then the counted ones: one compiled program per image size, not per mask
+    de = np.where(counted, delta_e(got.reshape(-1, 3), want.reshape(-1, 3)).reshape(counted.shape), 0.0)
     errors = {"delta_e_mean": float(de[counted].mean()),
               "delta_e_p95": float(np.percentile(de[counted], 95)),
               "beyond": float(np.mean(de[counted] > thresholds.pixel)),

@@ -228,6 +228,8 @@ def score_targets(scene, label: str, thresholds):
     from ..results.images import view_image
     from .images import score
 
+    # one compiled program per view geometry (the fit's own, shared by scenes that share a
+    # mesh and cameras, as the reference folders do), not the model's op-by-op render
     state, views, pairs = make_state(scene), [], {}
     for i, view in enumerate(scene.views):
         if view.target is None:

@@ -1,12 +1,15 @@
 """When a rendered view no longer matches its expected image: CIEDE2000 (ΔE00) between the
 8-bit frame and the expected display values, over the counted pixels.
 
-    mean      the mean ΔE00 may not exceed it              --max-mean-de (default 1.0)
-    p95       nor its 95th percentile                      --max-p95-de  (default 2.0)
-    pixel     a pixel whose ΔE00 exceeds it differs         --pixel-de    (default 2.3, about
-                                                                           one just noticeable
-                                                                           difference)
+    mean      the mean ΔE00 may not exceed it              --max-mean-de  (default 0.25)
+    p95       nor its 95th percentile                      --max-p95-de   (default 1.0)
+    pixel     a pixel whose ΔE00 exceeds it differs         --pixel-de     (default 1.0)
     fraction  the fraction of counted pixels that differ   --max-fraction (default 0.01)
+
+The defaults are for a renderer against its own stored frames, where nothing should move
+(a diffuse color changed by 0.02 fails them; one 8-bit step, 1/255, passes). Against targets
+OpenGL did not draw (photographs, physically based renders), set them to the level the fit
+reached: ΔE00 of 2 to 3 is usual there.
 """
 
 from __future__ import annotations
@@ -22,9 +25,9 @@ from .errors import CheckError
 class Thresholds:
     """The four limits of the module docstring; a view passes when it breaks none."""
 
-    mean: float = 1.0
-    p95: float = 2.0
-    pixel: float = 2.3
+    mean: float = 0.25
+    p95: float = 1.0
+    pixel: float = 1.0
     fraction: float = 0.01
 
     def __post_init__(self):
