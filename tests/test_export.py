@@ -15,6 +15,7 @@ from calib.tables import TableError, build_table, dumps, export, load_table, mat
 from calib.tables.cheader import c_name, c_names
 from calib.tables.export import ExportError
 from calib.tables.io import OutputError
+from calib.testing import assert_images_match
 from model.fields import FIELDS
 from model import load_scene, render, to_uint8
 
@@ -138,6 +139,9 @@ def test_c_header_draws_through_osmesa_as_the_model_renders(tmp_path, gl):
     ours = to_uint8(render(scene))
     diff = np.abs(img.astype(int) - ours.astype(int)).max(axis=-1)
     assert (diff <= 1).mean() >= 0.995, f"{(diff <= 1).mean():.4%} of pixels within 1/255"
+    # and as a renderer's CI checks its frames (calib check --images): within the default
+    # ΔE00 thresholds, the expected, obtained and difference images kept if not
+    assert_images_match(img, ours, artifacts=tmp_path / "artifacts", name="c_header")
     drawn = np.any(img != np.rint(np.asarray(scene.background) * 255).astype(np.uint8), -1)
     assert drawn.mean() > 0.5           # the objects fill the view: the check compares them
     back = img[12:35, 27:42]            # the far-left panel shows its back material (blue)
