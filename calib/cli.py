@@ -194,27 +194,15 @@ def cmd_fit(args) -> int:
     return 0
 
 
-def _write_or_print(text: str, output) -> None:
-    from .tables.io import atomic_write
-
-    if output is None:
-        sys.stdout.write(text)
-    else:
-        atomic_write(output, text)
-
-
 def cmd_diff(args) -> int:
     from .check import compare
+    from .check.formats import emit
 
     result = compare(args.golden, args.new, tolerances=args.tolerances, alpha=args.alpha,
                      mode=args.mode)
-    rendered = {"text": result.text, "json": result.json, "junit": result.junit}[args.format]()
-    _write_or_print(rendered, args.output)
-    if args.output is not None or args.format != "text":
-        for w in result.warnings:
-            print(f"calib diff: warning: {w}", file=sys.stderr)
-        print(result.summary + (f"; wrote {args.output}" if args.output else ""),
-              file=sys.stderr)
+    emit(result, args.format, args.output)
+    if args.output is None and args.format != "text":
+        print(result.summary, file=sys.stderr)
     return 0 if result.ok else 1
 
 
@@ -326,7 +314,8 @@ def _compare_options(parser) -> None:
                         help="a component drifts when beyond tolerance and significant "
                              "(both, default), or by either alone")
     parser.add_argument("--format", choices=("text", "json", "junit"), default="text")
-    parser.add_argument("-o", "--output", type=Path, help="write the comparison here")
+    parser.add_argument("-o", "--output", type=Path, help="write the comparison here (in "
+                        "--format; the text table still goes to stdout)")
 
 
 def _check_parsers(sub, common) -> None:

@@ -123,9 +123,9 @@ def test_junit_has_a_testcase_per_component_and_a_failure_per_drift(job, tmp_pat
         p["materials.paint.shininess"]["value"][0] *= 1.2
 
     _edit_fit(job / "fitted.toml", moved, move)
-    rc, _, err = _diff(capsys, job / "report.json", moved, "--format", "junit", "-o",
+    rc, out, _ = _diff(capsys, job / "report.json", moved, "--format", "junit", "-o",
                        tmp_path / "diff.xml")
-    assert rc == 1 and f"2 of {COMPONENTS} components drifted" in err
+    assert rc == 1 and out.startswith(f"2 of {COMPONENTS} components drifted")  # the table
     root = ET.parse(tmp_path / "diff.xml").getroot()
     cases = root.findall(".//testcase")
     assert len(cases) == COMPONENTS

@@ -9,7 +9,6 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
-import pytest
 import tomli_w
 
 from calib.cli import main

@@ -16,5 +16,5 @@ from .compare import MODES, Comparison, Row, compare
 from .errors import CheckError
 from .tolerances import DEFAULTS, Tolerance, Tolerances, load_tolerances
 
-__all__ = ["CheckError", "Comparison", "DEFAULTS", "MODES", "Row", "Tolerance", "Tolerances",
+__all__ = ["DEFAULTS", "MODES", "CheckError", "Comparison", "Row", "Tolerance", "Tolerances",
            "compare", "load_tolerances"]

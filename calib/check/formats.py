@@ -69,3 +69,18 @@ def junit(c) -> str:
         [c.summary] + [f"warning: {w}" for w in c.warnings])
     ET.indent(suites)
     return ET.tostring(suites, encoding="unicode", xml_declaration=True) + "\n"
+
+
+def emit(c, fmt: str, output=None) -> None:
+    """Write comparison `c` as `fmt` ("text", "json", "junit") to file `output` (atomically)
+    and the text table to stdout, or, with no output, `fmt` to stdout."""
+    import sys
+
+    from ..tables.io import atomic_write
+
+    rendered = {"text": text, "json": json_text, "junit": junit}[fmt](c)
+    if output is None:
+        sys.stdout.write(rendered)
+        return
+    atomic_write(output, rendered)
+    sys.stdout.write(text(c) + f"wrote {output} ({fmt})\n")

@@ -3,7 +3,7 @@ calib.testing.assert_images_match judge it: CIEDE2000 of the 8-bit frame (what G
 against the expected display values, per counted pixel, and, for a view that fails, the
 expected, obtained and difference images written where CI keeps them.
 
-    view = score("view 0", obtained, expected, counted=None, thresholds=Thresholds())
+    view = score("view 0", obtained, expected, counted=None, thresholds=None)  # the defaults
     view.ok, view.errors, view.failures
     write_artifacts(view, obtained, expected, folder) -> [expected, obtained, difference] paths
 """
@@ -55,11 +55,12 @@ def display(image: np.ndarray) -> np.ndarray:
 
 
 def score(name: str, obtained, expected, counted=None,
-          thresholds: Thresholds = Thresholds()) -> ViewCheck:
+          thresholds: Thresholds | None = None) -> ViewCheck:
     """Judge `obtained` against `expected` (each (H, W, 3) uint8 or float display values) over
     the `counted` (H, W) pixels (default: all)."""
     from ..results.errors import delta_e
 
+    thresholds = thresholds or Thresholds()
     got, want = display(obtained), display(expected)
     if got.shape != want.shape:
         raise CheckError(f"{name}: the rendered image is {got.shape[1]}x{got.shape[0]}, the "
@@ -90,7 +91,7 @@ def difference_image(view: ViewCheck, pixel: float) -> np.ndarray:
 
 
 def write_artifacts(view: ViewCheck, obtained, expected, folder,
-                    thresholds: Thresholds = Thresholds()) -> list[Path]:
+                    thresholds: Thresholds | None = None) -> list[Path]:
     """Write `<view>.expected.png`, `<view>.obtained.png` and `<view>.diff.png` into `folder`
     (created), each atomically; their paths are also kept in `view.artifacts`."""
     from ..tables.io import write_png
@@ -99,7 +100,7 @@ def write_artifacts(view: ViewCheck, obtained, expected, folder,
     folder.mkdir(parents=True, exist_ok=True)
     stem = _stem(view.name)
     images = {"expected": display(expected), "obtained": display(obtained),
-              "diff": difference_image(view, thresholds.pixel)}
+              "diff": difference_image(view, (thresholds or Thresholds()).pixel)}
     paths = []
     for kind, image in images.items():
         path = folder / f"{stem}.{kind}.png"

@@ -109,14 +109,9 @@ def _refit_command(args) -> int:
         return 0
     if not result.success:
         _warn(f"the re-fit did not converge ({result.solution.status})")
-    rendered = {"text": c.text, "json": c.json, "junit": c.junit}[args.format]()
-    if args.output is None:
-        sys.stdout.write(rendered)
-    else:
-        from ..tables.io import atomic_write
+    from .formats import emit
 
-        atomic_write(args.output, rendered)
-        _say(f"{c.summary}; wrote {args.output}")
+    emit(c, args.format, args.output)
     return 0 if c.ok and result.success else 1
 
 

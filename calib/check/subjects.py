@@ -12,7 +12,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import CheckError
+from .errors import CheckError, read_toml
 
 PRESET_KINDS = ("materials", "rigs", "light_models")
 VALUES = ("ambient", "diffuse", "specular", "emission", "shininess")
@@ -46,8 +46,9 @@ def _reference_folder(path: Path, name: str, entry: dict) -> Path:
 
 def preset_scene(path: Path, name: str, entry: dict):
     """The reference scene of preset `name` with its (single) material set to the preset."""
-    from model.scene import loads_scene
     import tomli_w
+
+    from model.scene import loads_scene
 
     folder = _reference_folder(path, name, entry)
     doc = tomllib.loads((folder / "scene.toml").read_text())
@@ -68,12 +69,7 @@ def subjects(path) -> list[Subject]:
     from model import load_scene
 
     path = Path(path)
-    try:
-        doc = tomllib.loads(path.read_text())
-    except OSError as e:
-        raise CheckError(f"{path}: cannot read it ({e.strerror or e})") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise CheckError(f"{path}: not valid TOML ({e})") from None
+    doc = read_toml(path, "scene or preset file")
     if not is_preset_file(doc):
         return [Subject(path.stem, load_scene(path))]
     return [Subject(name, preset_scene(path, name, entry))

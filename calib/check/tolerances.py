@@ -16,11 +16,10 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import CheckError
+from .errors import CheckError, read_toml
 
 KEYS = ("atol", "rtol")
 
@@ -81,12 +80,7 @@ def load_tolerances(path) -> Tolerances:
     """The rules of tolerance file `path`; CheckError (one line naming the file and key) for a
     file that cannot be read, an entry that is not a table of atol/rtol, or a negative one."""
     path = Path(path)
-    try:
-        doc = tomllib.loads(path.read_text())
-    except OSError as e:
-        raise CheckError(f"{path}: cannot read the tolerance file ({e.strerror or e})") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise CheckError(f"{path}: not valid TOML ({e})") from None
+    doc = read_toml(path, "tolerance file")
     rules = []
     for pattern, entry in doc.items():
         if not isinstance(entry, dict) or not entry or set(entry) - set(KEYS):
