@@ -152,15 +152,21 @@ def test_a_renamed_parameter_is_removed_and_added(job, tmp_path, capsys):
     assert {rows[f"materials.lacquer.specular[{c}]"] for c in "rgb"} == {"added"}
 
 
-def test_other_software_and_a_changed_target_are_warnings_not_failures(job, tmp_path, capsys):
+def test_other_software_a_changed_target_and_free_set_are_warnings(job, tmp_path, capsys):
     rep = json.loads((job / "report.json").read_text())
     rep["provenance"]["jax"] = "0.0.1"
     rep["targets"][0]["sha256"] = "0" * 64
+    rep["options"]["free"] = ["materials.*"]
+    shininess = rep["parameters"]["materials.paint.shininess"]
+    shininess["identified"], shininess["value"] = [False], [shininess["value"][0] * 1.5]
     (tmp_path / "other.json").write_text(json.dumps(rep))
     rc, out, _ = _diff(capsys, job / "report.json", tmp_path / "other.json")
-    assert rc == 0
+    assert rc == 1                      # only the shininess, by its tolerance alone
     assert "warning: provenance: jax" in out and "0.0.1 (new)" in out
     assert "warning: target target.png changed" in out
+    assert "warning: a different fit: free = " in out
+    line = next(x for x in out.splitlines() if x.startswith("materials.paint.shininess"))
+    assert "drift  (tolerance only: not identified (new))" in line
 
 
 def test_trouble_is_exit_2_and_one_line(job, tmp_path, capsys):
@@ -247,20 +253,33 @@ def test_check_refits_with_the_golden_options_and_updates_only_when_asked(job, t
 
 
 PLUGIN_TEST = """
-from model import load_scene
+from model import load_scene, render
 
 def test_tiny(calib_regression):
-    calib_regression.check_fit(load_scene({scene!r}), free={free!r}, profile=False)
+    fit = calib_regression.check_fit(load_scene({scene!r}), free={free!r}, profile=False)
+    calib_regression.check_render(render(fit.scene.with_materials(
+        fit.state.lighting.materials)), name="front")
 """
 
 
 def test_the_pytest_plugin_keeps_goldens_beside_the_test(job, pytester):
     pytester.makepyfile(test_tiny=PLUGIN_TEST.format(scene=str(job / "fit.toml"), free=FREE))
     golden = pytester.path / "test_tiny" / "test_tiny.golden.toml"
-    first = pytester.runpytest_inprocess("-p", "no:cacheprovider")
-    first.assert_outcomes(failed=1)
-    assert "no golden yet; created it" in first.stdout.str() and golden.is_file()
+    frame = pytester.path / "test_tiny" / "test_tiny.front.golden.png"
+    for missing in (golden, frame):                 # each missing golden: created, failed
+        first = pytester.runpytest_inprocess("-p", "no:cacheprovider")
+        first.assert_outcomes(failed=1)
+        assert f"{missing}: no golden yet; created it" in first.stdout.str()
+        assert missing.is_file()
     pytester.runpytest_inprocess().assert_outcomes(passed=1)
+    import imageio.v3 as iio
+
+    stored = iio.imread(frame)
+    write_png(frame, np.clip(stored.astype(int) + 12, 0, 255).astype(np.uint8))
+    brighter = pytester.runpytest_inprocess()
+    brighter.assert_outcomes(failed=1)
+    assert "test_tiny.front.golden: ΔE00 mean" in brighter.stdout.str()
+    write_png(frame, stored)
     d = tomllib.loads(golden.read_text())
     d["fit"]["parameters"]["materials.paint.specular"]["value"][2] += 0.1
     golden.write_text(tomli_w.dumps(d))

@@ -112,3 +112,23 @@ def test_bad_check_input_is_one_line(tmp_path, capsys):
         assert main(["check", str(scene), *args]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and all(w in err for w in words), err
+
+
+def test_frames_stored_from_opengl_record_its_strings(tmp_path, capsys, gl):
+    """`--backend opengl --update` records GL_VENDOR, GL_RENDERER and GL_VERSION beside the
+    frames; the model's frames then pass against them (within one 8-bit step of OpenGL's),
+    with a warning that another backend rendered them."""
+    import json
+
+    scene = _reference(tmp_path / "ref", size=32)
+    store = tmp_path / "stored"
+    assert main(["check", str(scene), "--images", str(store), "--update", "--backend",
+                 "opengl"]) == 0
+    manifest = json.loads((store / "images.json").read_text())
+    assert manifest["backend"] == "opengl"
+    assert {"vendor", "renderer", "version"} <= set(manifest["provenance"]["gl"])
+    assert "Mesa" in manifest["provenance"]["gl"]["version"]
+    capsys.readouterr()
+    assert main(["check", str(scene), "--images", str(store)]) == 0
+    err = capsys.readouterr().err
+    assert "rendered by opengl, these by model" in err and "provenance: gl.renderer" in err
