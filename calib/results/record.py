@@ -65,9 +65,13 @@ def report(fit) -> dict:
         "image_errors": summary(d.views),
         "views": [{"view": i, **e} for i, e in zip(problem.view_ids, d.views)],
         "holdout": [{"view": i, **e} for i, e in fit.holdout.items()],
+        "notes": list(fit.notes),
+        "at_bound": list(d.at_bound),
     }
     if fit.holdout:
         rep["holdout_errors"] = summary(list(fit.holdout.values()))
+    if fit.failure:
+        rep["solver"]["failure"] = fit.failure
     if fit.outliers is not None:
         o = fit.outliers
         rep["outliers"] = {"pixels": o.pixels, "fraction": o.fraction,
@@ -107,5 +111,8 @@ def fitted_scene_text(fit, out_path) -> str:
         for k in ("target", "mask"):
             if k in view:
                 view[k] = rebase(view[k])
+    for i, target in zip(fit.problem.view_ids, fit.problem.targets):   # the targets fitted
+        if target.source is not None and doc.get("views"):
+            doc["views"][i]["target"] = rebase(Path(target.source).resolve())
     doc["fit"] = fit_table(report(fit), scene_path)
     return toml_text(doc)
