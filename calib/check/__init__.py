@@ -4,9 +4,13 @@
   tolerances and Holm-corrected z-scores; renderings as text, JSON and JUnit (`formats`);
 - `tolerances`: the tolerance file (path patterns -> atol, rtol);
 - `provenance`: what else differs between two records (software, scene, options, targets);
-- `images`: rendered views against stored images (ΔE00), the failing ones written out;
+- `images`: a rendered view against its expected image (ΔE00), the failing ones written out;
+  `thresholds`: when a view fails;
+- `subjects`: what a check renders: a scene, or each preset of a preset file on its
+  reference scene;
 - `rerun`: `calib check`: re-fit with a golden's options and compare, or score a scene (or a
-  preset file on its reference scenes) against its targets or stored images;
+  preset file) against its targets or stored images; `commands`: `calib diff` and
+  `calib check`'s arguments;
 - `plugin`: the pytest plugin (`calib_regression` fixture, `--calib-regen`).
 
 calib.testing holds the assertions built on these.

@@ -76,7 +76,8 @@ def add_commands(sub, common) -> None:
                    help="compare every view's render with the stored DIR/viewN.png "
                         "(DIR/PRESET/viewN.png for a preset file)")
     c.add_argument("--artifacts", type=Path, metavar="DIR", help="where the expected, obtained "
-                   "and difference images of failing views go (default: DIR/failed)")
+                   "and difference images of failing views go (with --images, default "
+                   "calib-check-artifacts; when scoring, only if given)")
     c.add_argument("--update", action="store_true",
                    help="rewrite the golden (or the stored images) instead of comparing")
     c.add_argument("--backend", choices=("model", "opengl"), default="model",

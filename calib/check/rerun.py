@@ -259,6 +259,9 @@ def run_check(args) -> int:
         raise CheckError("--against and --images: give one (run calib check twice for both)")
     if args.against is not None:
         return _refit_command(args)
+    if args.format != "text" or args.output is not None or args.tolerances is not None:
+        raise CheckError("--format, -o and --tolerances compare fitted values: they need "
+                         "--against GOLDEN")
     if args.images is not None:
         return _images_command(args, thresholds)
     if args.update:
