@@ -92,7 +92,7 @@ def test_a_color_moved_by_ten_standard_errors_drifts_and_is_named(tiny_job, tmp_
     entry = tomllib.loads((tiny_job / "fitted.toml").read_text())["fit"]["parameters"][
         "materials.paint.diffuse"]
     se = entry["stderr"][1]
-    assert 0 < se < 2e-3 / 10 * 10      # 10 s.e. is beyond the default tolerance 2e-3 ...
+    assert 10 * se > 2e-3               # 10 s.e. is beyond the default tolerance, 2e-3 ...
 
     def move(f):
         f["parameters"]["materials.paint.diffuse"]["value"][1] += 10 * se
