@@ -3,6 +3,9 @@
     calib render SCENE.toml -o OUT.png [--view N] [--backend model|opengl] [--compare]
     calib fit SCENE.toml [--target IMG.png] [--free PATTERN]... [--tie PATTERN]... -o FITTED.toml [--report REPORT.json]
     calib export SCENE.toml --format c|toml|json|csv|md -o FILE [--force] [--strict]
+    calib diff GOLDEN NEW [--tolerances FILE] [--alpha A] [--mode both|tolerance|stats]
+               [--format text|json|junit] [-o FILE]          exit 0 same, 1 drift, 2 trouble
+    calib check SCENE.toml [--against GOLDEN [--update]] [--images DIR [--update]] [thresholds]
 
 Every expected failure (a bad scene, target, pattern or output) is one line on stderr naming
 the file and key, exit status 2; an unexpected one is one line too, exit status 1, with the
@@ -319,6 +322,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def parser() -> argparse.ArgumentParser:
+    from .check.commands import add_commands
+
     p = _Parser(prog="calib", description="Render, fit and export OpenGL light and material "
                 "constants of scene files.")
     common = argparse.ArgumentParser(add_help=False)
@@ -381,6 +386,7 @@ def parser() -> argparse.ArgumentParser:
                    help="refuse (exit 2, nothing written) a table with a value the images "
                         "cannot fix; without it such values are exported marked")
     e.set_defaults(run=cmd_export)
+    add_commands(sub, common)
     return p
 
 

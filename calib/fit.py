@@ -77,6 +77,8 @@ class Fit:
             on the start of a free exposure, the lowest cost kept).
         failure: why a converged solve is no fit (a target saturated at the fitted exposure,
             frame and target both black), or None; then `success` is False.
+        options: the options the fit ran with (free, tie, loss, solver, ...: what
+            `calib check` re-runs).
 
     Properties: scene (problem.scene), values (solution.values: (n,) fitted values, labels in
     diagnosis.labels), state (solution.state: the fitted State), success
@@ -92,6 +94,7 @@ class Fit:
     holdout_images: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
     failure: str | None = None
+    options: dict = field(default_factory=dict)
 
     @property
     def scene(self) -> Scene:
@@ -130,8 +133,10 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
     receiving the cost at every residual evaluation.
 
     Returns a Fit: problem, solution, start, diagnosis, images, outliers, holdout,
-    holdout_images, notes, failure, and the properties scene, values, state, success
+    holdout_images, notes, failure, options, and the properties scene, values, state, success
     (help(calib.Fit), docs/api.md)."""
+    start_given = start
+    prior_name = prior if isinstance(prior, str) or prior is None else "state"
     if isinstance(prior, str):
         if prior not in PRIORS:
             raise ValueError(f"prior {prior!r}; valid: {', '.join(PRIORS)}")
@@ -159,7 +164,12 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
                            stages=solution.stages + [failure])
     diagnosis = diagnose(solution, images=images, profile=profile and solution.success)
     result = Fit(problem, solution, np.asarray(start), diagnosis, images, found, notes=notes,
-                 failure=failure)
+                 failure=failure, options={
+        "free": list(free), "tie": list(tie), "loss": loss, "full": full,
+        "dtype": str(np.dtype(dtype)), "prior": prior_name, "prior_weight": prior_weight,
+        "solver": solver, "max_steps": max_steps,
+        "start": start_given if isinstance(start_given, bool) else "values",
+        "outliers": outliers, "profile": profile, "targets": "scene" if targets is None else "given"})
     if result.success and any(codecs_of(problem)):     # JPEG targets: the codec's intervals
         result = with_codec_intervals(result)
     for i, view in enumerate(scene.views):
