@@ -31,12 +31,17 @@ def test_an_8_bit_file_as_a_linear_target_is_refused(job):
     setup(s, ["materials.*.diffuse"])
 
 
-def test_a_1_bit_mask_and_a_mask_in_the_alpha_channel_count_their_pixels(tmp_path):
+def _masked(folder):
+    """The highlight scene at 24x24 in `folder`, its one view masked by m.png."""
     d = doc("highlight")
     d["viewport"] = {"width": 24, "height": 24}
     d["views"] = [{"mask": "m.png"}]
-    (tmp_path / "s.toml").write_text(tomli_w.dumps(d))
-    s = load_scene(tmp_path / "s.toml")
+    (folder / "s.toml").write_text(tomli_w.dumps(d))
+    return load_scene(folder / "s.toml")
+
+
+def test_a_1_bit_mask_and_a_mask_in_the_alpha_channel_count_their_pixels(tmp_path):
+    s = _masked(tmp_path)
     want = np.zeros((24, 24), bool)
     want[4:20, 6:12] = True
     Image.fromarray(want).convert("1").save(tmp_path / "m.png")
@@ -51,11 +56,7 @@ def test_a_1_bit_mask_and_a_mask_in_the_alpha_channel_count_their_pixels(tmp_pat
 
 
 def test_an_empty_mask_and_a_mask_off_the_scene_name_the_files(tmp_path):
-    d = doc("highlight")
-    d["viewport"] = {"width": 24, "height": 24}
-    d["views"] = [{"mask": "m.png"}]
-    (tmp_path / "s.toml").write_text(tomli_w.dumps(d))
-    s = load_scene(tmp_path / "s.toml")
+    s = _masked(tmp_path)
     Image.fromarray(np.zeros((24, 24), np.uint8)).save(tmp_path / "m.png")
     with pytest.raises(FitError, match=r"m\.png.*views\[0\]\.mask.*counts no pixel"):
         load_mask(s, 0)
