@@ -116,104 +116,6 @@ def cmd_export(args) -> int:
     return 0
 
 
-def _number(x: float) -> str:
-    """A value as a person reads it: 4 decimals where that shows it, else 4 significant
-    digits (1e-30 is not 0.0000)."""
-    return f"{x:.4f}" if x == 0 or 1e-3 <= abs(x) < 1e5 else f"{x:.4g}"
-
-
-def _name(paths: list) -> str:
-    """One line's name for a group of tied paths: the path with the indices or names that
-    differ as `*`, and how many it ties (`views[*].exposure (6 tied)`)."""
-    from .problem.paths import ParamPath
-
-    if len(paths) == 1:
-        return paths[0]
-    ps = [ParamPath.parse(p) for p in paths]
-    first = ps[0]
-    owner = first.owner if len({p.owner for p in ps}) == 1 else "*"
-    return f"{ParamPath(first.kind, owner, first.name, first.back)} ({len(ps)} tied)"
-
-
-def _table(rep: dict) -> str:
-    """The fitted parameter table, as a person reads it."""
-    from .problem.paths import ParamPath
-
-    rows = []
-    for e in rep["parameters"].values():
-        letters = ParamPath.parse(e["paths"][0]).field.component_names()
-        name = _name(e["paths"])
-        for i, v in enumerate(e["value"]):
-            label = name if len(e["value"]) == 1 else f"{name}[{letters[i]}]"
-            if e["identified"][i] and e["stderr"][i] is not None:
-                se = _number(e["stderr"][i])
-                ci = f"[{_number(e['ci_low'][i])}, {_number(e['ci_high'][i])}]"
-            else:
-                se, ci = "—", "not identified"
-            rows.append((label, _number(v), se, ci))
-    width = max([len("parameter")] + [len(r[0]) for r in rows])
-    lines = [f"{'parameter':{width}s} {'value':>10s} {'± s.e.':>10s}   95% interval"]
-    lines += [f"{n:{width}s} {v:>10s} {se:>10s}   {ci}" for n, v, se, ci in rows]
-    return "\n".join(lines)
-
-
-_SAID = {"successful": "successful", "max_steps_reached": "stopped at its step limit",
-         "nonlinear_max_steps_reached": "stopped at its step limit"}
-
-
-def _solver_line(sol) -> str:
-    """What the solver(s) did: one solve, or LM stopped at its step limit and L-BFGS-B on
-    from there, or several starts."""
-    times = f"compile {sol.compile_s:.1f} s, run {sol.run_s:.1f} s"
-    if len(sol.stages) == 1:
-        return (f"solver {sol.solver}: {_SAID.get(sol.status, sol.status)} after {sol.steps} "
-                f"steps; {times}")
-    said = [" ".join(_SAID.get(w, w) for w in st.split(" ")) for st in sol.stages]
-    return f"solver {'; then '.join(said)} ({sol.steps} steps in all); {times}"
-
-
-def _errors(e: dict) -> str:
-    return (f"RMSE {e['rmse_255']:.2f}/255, ΔE00 mean {e['delta_e_mean']:.2f} (95th pct "
-            f"{e['delta_e_p95']:.2f}), SSIM {e['ssim']:.4f}")
-
-
-def _print_fit(result, rep: dict) -> None:
-    from .results.outliers import MAX_FRACTION
-
-    sol = result.solution
-    print(_table(rep))
-    errs = rep["image_errors"]
-    print("\n" + _solver_line(sol))
-    print(f"image: {_errors(errs)}, saturated {errs['saturated_target']:.1%} of target channels")
-    for i, e in result.holdout.items():
-        print(f"held-out view {i}: {_errors(e)}")
-    print("  (errors: the fitted frame rounded to 8 bits, as GL writes it, against the target "
-          "as the fit displays it, on the counted pixels; rounding alone is RMSE 0.29/255)")
-    o = result.outliers
-    if o is not None and o.pixels:
-        if o.excluded:
-            what, hint = f"left out {o.pixels} pixels", "; --keep-outliers keeps them"
-        else:
-            what, hint = (f"kept {o.pixels} pixels (more than {MAX_FRACTION:.0%}: the scene, "
-                          "not some pixels, differs from the target)"), ""
-        print(f"outliers: {what} that the fit cannot explain (error > "
-              f"{255 * o.threshold:.1f}/255, {o.fraction:.2%} of the counted "
-              f"pixels); --residual-image shows where{hint}")
-    for note in result.notes:
-        print(f"note: {note}")
-    for name in result.diagnosis.at_bound:
-        print(f"not identified: {name} (on its bound with no standard error: the images "
-              "would move it past its range, or the fit is exact)")
-    for combo in rep["unidentified"]:
-        terms = " ".join(f"{c:+.2f}·{n}" for n, c in combo["combination"])
-        print(f"not identifiable (the images cannot tell apart): {terms}")
-    for name in rep["flat_profile"]:
-        print(f"not identified: {name} (the cost is flat along it within the noise: a "
-              "highlight no vertex sees; subdivide the mesh, or hold it)")
-    for name in rep["no_effect"]:
-        print(f"no effect on the images: {name}")
-
-
 def cmd_fit(args) -> int:
     import jax.numpy as jnp
     from tqdm import tqdm
@@ -222,6 +124,7 @@ def cmd_fit(args) -> int:
 
     from .fit import fit
     from .problem.params import DEFAULT_FREE
+    from .results.text import fit_text
     from .problem.problem import FitWarning
     from .results.record import fitted_scene_text, report, write_report
     from .tables.io import atomic_write, check_outputs
@@ -254,7 +157,7 @@ def cmd_fit(args) -> int:
             print(f"calib fit: warning: {w.message}", file=sys.stderr)
     rep = report(result)
     if not args.quiet:
-        _print_fit(result, rep)
+        print(fit_text(result, rep))
     if args.report:
         write_report(args.report, rep)
     if args.residual_image or args.convergence_plot:

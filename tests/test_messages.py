@@ -6,25 +6,25 @@ import json
 from types import SimpleNamespace
 
 import calib.cli
-from calib.cli import _number, _solver_line, _table
+from calib.results.text import number, parameter_lines, solver_line
 
 
 def test_lm_at_its_step_limit_then_l_bfgs_b_says_both():
     sol = SimpleNamespace(solver="lm", status="successful", steps=216, compile_s=1.0, run_s=2.0,
                           stages=["lm: nonlinear_max_steps_reached after 200 steps",
                                   "l-bfgs-b (bounds as they are): successful after 16 steps"])
-    line = _solver_line(sol)
+    line = solver_line(sol)
     assert "(216 steps in all)" in line
     assert line.startswith("solver lm: stopped at its step limit after 200 steps; then "
                            "l-bfgs-b (bounds as they are): successful after 16 steps")
     assert "successful after 216" not in line
     one = SimpleNamespace(**{**vars(sol), "stages": ["lm: successful after 12 steps"], "steps": 12})
-    assert _solver_line(one).startswith("solver lm: successful after 12 steps")
+    assert solver_line(one).startswith("solver lm: successful after 12 steps")
 
 
 def test_small_values_are_readable():
-    assert _number(1e-30) == "1e-30" and _number(0.0) == "0.0000" and _number(0.5) == "0.5000"
-    assert _number(2.5e-5) == "2.5e-05" and _number(128.0) == "128.0000"
+    assert number(1e-30) == "1e-30" and number(0.0) == "0.0000" and number(0.5) == "0.5000"
+    assert number(2.5e-5) == "2.5e-05" and number(128.0) == "128.0000"
 
 
 def test_a_tie_of_many_views_keeps_the_table_aligned():
@@ -37,7 +37,7 @@ def test_a_tie_of_many_views_keeps_the_table_aligned():
                                     "value": [0.1, 0.2, 1e-30], "stderr": [0.01, 0.01, None],
                                     "ci_low": [0.08, 0.18, None], "ci_high": [0.12, 0.22, None],
                                     "identified": [True, True, False]}}}
-    lines = _table(rep).splitlines()
+    lines = parameter_lines(rep).splitlines()
     assert lines[1].startswith("views[*].exposure (6 tied) ")
     assert all(len(line) < 90 for line in lines)
     width = len("materials.steel.diffuse[r]")          # the longest name sets the column
