@@ -9,10 +9,12 @@ checked: 16-bit, consistent with their sRGB copies and scene files, masks on the
 
 from __future__ import annotations
 
+import glob
 import importlib.util
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tomllib
@@ -85,10 +87,10 @@ def older_llvm() -> str | None:
     libOSMesa links (libosmesa6 brings libLLVM-15.so.1 on Debian 12), else any installed."""
     from mitsuba_variant import installed_llvm, name_version
 
-    found = subprocess.run(["ldconfig", "-p"], capture_output=True, text=True).stdout
-    osmesa = re.findall(r"libOSMesa\.so\S* .*=> (\S+)", found)
-    linked = subprocess.run(["ldd", osmesa[0]], capture_output=True, text=True).stdout \
-        if osmesa else ""
+    osmesa = sorted(glob.glob("/usr/lib/*/libOSMesa.so*") + glob.glob("/usr/lib*/libOSMesa.so*"))
+    ldd = shutil.which("ldd")          # (ldconfig lives in /sbin, not on every PATH)
+    linked = subprocess.run([ldd, osmesa[0]], capture_output=True, text=True).stdout \
+        if osmesa and ldd else ""
     candidates = re.findall(r"=> (\S*libLLVM\S*)", linked) + list(installed_llvm())
     return next((p for p in candidates if 15 <= (name_version(p) or 0) < 19), None)
 
