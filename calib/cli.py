@@ -2,6 +2,7 @@
 
     calib render SCENE.toml -o OUT.png [--view N] [--backend model|opengl]
     calib fit SCENE.toml [--target IMG.png] [--free PATTERN]... [--tie PATTERN]... -o FITTED.toml [--report REPORT.json]
+    calib fit A.toml B.toml ... -o OUTDIR/ [--jobs N] [--scheduler ADDRESS]   (a sweep: calib.sweep)
     calib export SCENE.toml --format c|toml|json|csv|md -o FILE [--force]
 
 Every expected failure (a bad scene, target, pattern or output) is one line on stderr naming
@@ -186,6 +187,12 @@ def _print_fit(result, rep: dict) -> None:
 
 
 def cmd_fit(args) -> int:
+    if isinstance(args.scene, list):         # from the command line: one fit, or a sweep
+        from .sweep.sweep import cmd_sweep, is_sweep
+
+        if is_sweep(args):
+            return cmd_sweep(args)
+        args.scene, args.output = args.scene[0], Path(args.output)
     import jax.numpy as jnp
     from tqdm import tqdm
 
@@ -303,14 +310,16 @@ def parser() -> argparse.ArgumentParser:
     r.set_defaults(run=cmd_render)
     f = sub.add_parser("fit", help="fit free constants of a scene to its target image(s)",
                        parents=[common])
-    f.add_argument("scene", type=Path)
+    f.add_argument("scene", type=Path, nargs="+",
+                   help="the scene file; several (or -o naming a folder) make a sweep")
     f.add_argument("--target", type=Path, help="target image of a one-view scene")
     f.add_argument("--free", action="append", default=[], metavar="PATTERN",
                    help="parameter path pattern to fit, repeatable (default: every "
                         "material's ambient, diffuse, specular and shininess)")
     f.add_argument("--tie", action="append", default=[], metavar="PATTERN",
                    help="the matches share one fitted value, repeatable")
-    f.add_argument("-o", "--output", type=Path, required=True, help="FITTED.toml")
+    f.add_argument("-o", "--output", required=True,
+                   help="FITTED.toml; OUTDIR/ for a sweep (docs/fitting.md)")
     f.add_argument("--report", type=Path, help="REPORT.json")
     f.add_argument("--solver", choices=("lm", "gn", "dogleg", "bfgs"), default="lm")
     f.add_argument("--loss", choices=("rgb", "lab", "robust"), default="rgb")
@@ -330,6 +339,11 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("--quiet", action="store_true",
                    help="print nothing on stdout (no progress, no table): warnings and errors "
                         "still go to stderr, and the exit status tells the outcome")
+    f.add_argument("--jobs", type=_positive_int, metavar="N",
+                   help="a sweep's fits on N local worker processes (default 1: this process)")
+    f.add_argument("--scheduler", metavar="ADDRESS",
+                   help="a sweep's fits on the Dask cluster at ADDRESS (or "
+                        "$DASK_SCHEDULER_ADDRESS)")
     f.set_defaults(run=cmd_fit)
     e = sub.add_parser("export", help="write a scene's (fitted) constants as a parameter table",
                        parents=[common], description="Export the lights, materials and light model of a scene "
@@ -351,11 +365,12 @@ def expected_errors() -> tuple:
 
     from .problem import FitError, ParamError, PathError
     from .solve import SolveError
+    from .sweep import SweepError
     from .tables import TableError
     from .tables.io import OutputError
 
     return (SceneError, StateError, MeshError, CameraError, PresetError, FitError, ParamError,
-            PathError, SolveError, TableError, OutputError, UsageError, BudgetError)
+            PathError, SolveError, TableError, OutputError, UsageError, BudgetError, SweepError)
 
 
 def main(argv=None) -> int:
