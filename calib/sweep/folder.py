@@ -19,7 +19,7 @@ import io
 import json
 from pathlib import Path
 
-from ..tables.io import atomic_write
+from ..tables.io import atomic_write, remove_leftovers
 from .plan import Job, SweepError
 
 SCHEMA = 1
@@ -70,11 +70,14 @@ def check(outdir: Path, jobs: list[Job], options: dict) -> None:
 
 
 def claim(outdir: Path, jobs: list[Job], options: dict) -> None:
-    """Make `outdir` this sweep's (after `check`): the folder and its sweep.json."""
+    """Make `outdir` this sweep's (after `check`): the folder and its sweep.json, without the
+    temporary files of a sweep that was killed while writing."""
     try:
         (outdir / "records").mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise SweepError(f"-o {outdir}: cannot create it ({e.strerror})") from None
+    for where in (outdir, outdir / "records"):    # of a sweep killed while writing
+        remove_leftovers(where)
     if not (outdir / "sweep.json").is_file():
         atomic_write(outdir / "sweep.json", json.dumps(_manifest(jobs, options), indent=2) + "\n")
 

@@ -49,9 +49,10 @@ def names(scenes: list[Path]) -> list[str]:
         if path in seen:
             raise SweepError(f"{given}: named twice (also as {seen[path]}); give each scene once")
         seen[path] = given
-    out = [p.stem for p in resolved]
-    for stem in set(out):
-        same = [i for i, s in enumerate(out) if s == stem]
+    stems = [p.stem for p in resolved]
+    out = list(stems)
+    for stem in set(stems):
+        same = [i for i, s in enumerate(stems) if s == stem]
         if len(same) < 2:
             continue
         folders = [resolved[i].parent.parts for i in same]

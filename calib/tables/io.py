@@ -59,6 +59,16 @@ def check_outputs(outputs: dict, inputs) -> None:
         seen[key] = option
 
 
+TEMPORARY = (".calib-", ".tmp")      # the name of atomic_write's file before its rename
+
+
+def remove_leftovers(folder) -> None:
+    """Remove the temporary files that atomic_write left in `folder` when its process was
+    killed (kill -9) before the rename: only in a folder no other process writes into."""
+    for p in Path(folder).glob(f"{TEMPORARY[0]}*{TEMPORARY[1]}"):
+        p.unlink(missing_ok=True)
+
+
 def atomic_write(path, data: bytes | str, force: bool = True) -> Path:
     """Write `data` to `path` via a temporary file in the same folder and os.replace: a crash
     leaves the old file or the new one, never half of one. With force=False an existing file
@@ -78,7 +88,7 @@ def atomic_write(path, data: bytes | str, force: bool = True) -> Path:
         raise OutputError(f"{path}: exists; pass --force to replace it")
     folder = path.parent if str(path.parent) else Path(".")
     try:
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".calib-", suffix=".tmp")
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=TEMPORARY[0], suffix=TEMPORARY[1])
     except OSError as e:
         raise OutputError(f"{path}: cannot write here ({e.strerror})") from None
     try:

@@ -1,0 +1,118 @@
+"""A sweep on Dask (calib.sweep.engine): an embedded local cluster that loses a worker in the
+middle, and a cluster started apart (`dask scheduler`, `dask worker`) given by --scheduler.
+Every process a test starts is gone when it ends."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import psutil
+
+from sweep_scenes import ROOT, calib, check, records, wait_for, write
+
+
+def _stop(processes) -> None:
+    """Kill what is left of `processes` (psutil.Process) and wait for each."""
+    for p in processes:
+        try:
+            p.kill()
+        except psutil.NoSuchProcess:
+            pass
+    psutil.wait_procs(processes, timeout=30)
+
+
+def _workers(sweep: psutil.Process) -> list:
+    """The worker processes of a sweep's local cluster: its spawned children."""
+    return [c for c in sweep.children(recursive=True)
+            if "spawn_main" in " ".join(c.cmdline()) and "resource_tracker" not in
+            " ".join(c.cmdline())]
+
+
+def _pid(record: dict) -> int:
+    return int(record["worker"].rsplit(":", 1)[1])
+
+
+def test_a_local_cluster_that_loses_a_worker_finishes_every_fit(tmp_path):
+    """4 scenes on --jobs 2; once one fit is done, the worker that is still fitting is
+    killed (kill -9): Dask runs its fit again on a worker, and every row is there and right.
+    No worker outlives the sweep."""
+    scenes, truth = write(tmp_path, 4)
+    out = tmp_path / "out"
+    sweep = calib(scenes, out, "--jobs", "2")
+    me, seen, workers = psutil.Process(sweep.pid), set(), []
+    try:
+        workers = wait_for(lambda: w if len(w := _workers(me)) == 2 else None, 60,
+                           "two workers")
+        done = wait_for(lambda: records(out), 120, "the first fit")
+        busy = [w for w in workers if w.pid not in {_pid(r) for r in done.values()}]
+        assert busy and len(done) < 4, (sorted(done), busy)
+        busy[0].kill()
+        while sweep.poll() is None:              # the worker the nanny starts again, too
+            try:
+                seen.update(_workers(me))
+            except psutil.NoSuchProcess:
+                pass
+            time.sleep(0.1)
+        err = sweep.stderr.read()
+        assert sweep.returncode == 0, err
+    finally:
+        _stop([me] if sweep.poll() is None else [])
+        seen.update(workers)
+        _, alive = psutil.wait_procs(list(seen), timeout=15)
+        _stop(alive)
+    assert not alive, f"{alive} outlived the sweep"
+    assert not busy[0].is_running()
+    check(out, truth)
+    assert busy[0].pid not in {_pid(r) for r in records(out).values()} - \
+        {_pid(r) for r in done.values()}
+
+
+def _started(argv, **kw) -> subprocess.Popen:
+    return subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            cwd=ROOT, **kw)
+
+
+def test_a_sweep_on_a_scheduler_and_workers_started_apart(tmp_path):
+    """`dask scheduler` and two `dask worker` processes on 127.0.0.1, as a cluster is run;
+    `calib fit ... --scheduler ADDRESS` fits on them: every row right, each fit by one of the
+    two workers, and the cluster torn down after."""
+    scenes, truth = write(tmp_path, 4)
+    out, info = tmp_path / "out", tmp_path / "scheduler.json"
+    dask = str(Path(sys.executable).parent / "dask")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])}
+    procs = [_started([dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                              "--scheduler-file", str(info)], env=env)]
+    try:
+        wait_for(lambda: info.is_file() and info.stat().st_size, 60, "the scheduler")
+        address = json.loads(info.read_text())["address"]
+        for _ in range(2):
+            procs.append(_started([dask, "worker", address,
+                                   "--nthreads", "1", "--host", "127.0.0.1",
+                                   "--no-dashboard"], env=env))
+        sweep = calib(scenes, out, "--scheduler", address)
+        _, err = sweep.communicate(timeout=240)
+        assert sweep.returncode == 0, err
+        check(out, truth)
+        tree = {c.pid for p in procs[1:] for c in [psutil.Process(p.pid),
+                                                   *psutil.Process(p.pid).children(True)]}
+        ran = {json.loads((out / "records" / f"{n}.json").read_text())["worker"] for n in truth}
+        assert {int(w.rsplit(":", 1)[1]) for w in ran} <= tree, (ran, tree)
+    finally:
+        everything = []
+        for p in procs:
+            try:
+                everything += [psutil.Process(p.pid), *psutil.Process(p.pid).children(True)]
+            except psutil.NoSuchProcess:
+                pass
+        for p in procs:
+            p.send_signal(signal.SIGTERM)
+        gone, alive = psutil.wait_procs(everything, timeout=20)
+        _stop(alive)
+        for p in procs:
+            p.wait(10)
+    assert not alive, f"{alive} outlived SIGTERM"
