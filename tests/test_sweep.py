@@ -54,6 +54,23 @@ def test_an_unreachable_scheduler_is_one_line_with_its_address_within_seconds(tw
     assert not out.exists()
 
 
+def test_without_dask_a_sweep_runs_in_process_and_a_scheduler_is_refused(monkeypatch):
+    from calib.sweep import engine
+
+    monkeypatch.setattr(engine, "_dask", lambda: None)
+    said = []
+    with engine.open_engine(2, None, said.append) as here:
+        assert isinstance(here, engine.InProcess)
+        assert list(here.run(lambda x, k: x * k, [1, 2], 3)) == [(1, 3), (2, 6)]
+    assert "Dask distributed is not installed" in said[0] and "[cluster]" in said[0]
+    with pytest.raises(SweepError, match=r"--scheduler tcp://127.0.0.1:8786: needs Dask"):
+        with engine.open_engine(None, "tcp://127.0.0.1:8786"):
+            pass
+    with pytest.raises(SweepError, match=r"--jobs 2 and --scheduler"):
+        with engine.open_engine(2, "tcp://127.0.0.1:8786"):
+            pass
+
+
 def test_jobs_and_scheduler_belong_to_a_sweep(two, job):
     scenes, out = two
     code, err = job("fit", scenes[0], "-o", out.parent / "f.toml", "--jobs", "2")

@@ -6,8 +6,8 @@
 
 `jobs=1` and no scheduler: in this process, one call after another. `jobs=N`: N worker
 processes (spawned, not forked: a forked JAX runtime is unsafe) of one thread each, on an
-embedded Dask LocalCluster torn down at the end. `scheduler=ADDRESS` (or Dask's own
-DASK_SCHEDULER_ADDRESS): the workers of a running Dask cluster. A worker is a long-lived
+embedded Dask LocalCluster torn down at the end. `scheduler=ADDRESS` (or, without `jobs`,
+Dask's own DASK_SCHEDULER_ADDRESS): the workers of a running Dask cluster. A worker is a long-lived
 process: it keeps the programs it compiled for one fit for the next, and the sweep points
 each at the caller's persistent cache folder, so one worker's compile serves the others.
 A call whose worker dies is run again on another (Dask's own retry, up to its
@@ -91,13 +91,20 @@ def _connect(distributed, address: str):
 
 
 @contextlib.contextmanager
-def open_engine(jobs: int = 1, scheduler: str | None = None, warn=print):
+def open_engine(jobs: int | None = None, scheduler: str | None = None, warn=print):
     """The engine for `jobs` local workers or a cluster's `scheduler` address (see the module
-    docstring); SweepError where a scheduler does not answer. `warn` says it when Dask is not
-    installed and jobs > 1 (the sweep then runs here)."""
-    if jobs < 1:
+    docstring): a scheduler given wins over DASK_SCHEDULER_ADDRESS, which wins over no
+    `jobs`, which is jobs=1. SweepError for both given, jobs < 1, or a scheduler that does not
+    answer. `warn` says it when Dask is not installed and jobs > 1 (the sweep then runs
+    here)."""
+    if jobs is not None and jobs < 1:
         raise SweepError(f"--jobs {jobs}: must be at least 1")
-    scheduler = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
+    if jobs is not None and scheduler is not None:
+        raise SweepError(f"--jobs {jobs} and --scheduler {scheduler}: a cluster has its own "
+                         "workers; give one of them")
+    if scheduler is None and jobs is None:
+        scheduler = os.environ.get("DASK_SCHEDULER_ADDRESS") or None
+    jobs = jobs or 1
     if scheduler is None and jobs == 1:
         yield InProcess()
         return

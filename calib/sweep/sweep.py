@@ -83,7 +83,7 @@ def cmd_sweep(args) -> int:
     import jax
 
     cache = jax.config.jax_compilation_cache_dir or None
-    engine = open_engine(args.jobs or 1, args.scheduler, warn) if todo else nullcontext(InProcess())
+    engine = open_engine(args.jobs, args.scheduler, warn) if todo else nullcontext(InProcess())
     with engine as engine:
         folder.claim(outdir, jobs, options)
         say(f"sweep of {len(jobs)} scenes into {outdir}: {len(jobs) - len(todo)} done before"
