@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-SIZES = (20, 24)       # a program each: the first fit of each in a process takes a moment
+SIZES = (20, 24)       # s0 at the first, the others at the second: the first fit of each size
+                       # in a process takes a moment, the next ones a fraction of a second
 DIFFUSE = ((0.6, 0.3, 0.2), (0.2, 0.5, 0.3), (0.3, 0.3, 0.7), (0.5, 0.5, 0.1))
 OPTIONS = ("--free", "materials.*.diffuse", "--no-init", "--quiet")
 
@@ -34,7 +35,7 @@ def write(folder: Path, n: int) -> tuple[list[Path], dict]:
     paths, truth = [], {}
     for i in range(n):
         d = doc("highlight")
-        size = SIZES[i % len(SIZES)]
+        size = SIZES[min(i, 1)]
         d["viewport"] = {"width": size, "height": size}
         d["materials"]["paint"]["diffuse"] = [*DIFFUSE[i % len(DIFFUSE)], 1.0]
         (folder / f"s{i}").mkdir()

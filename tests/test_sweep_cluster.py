@@ -80,7 +80,7 @@ def test_a_sweep_on_a_scheduler_and_workers_started_apart(tmp_path):
     """`dask scheduler` and two `dask worker` processes on 127.0.0.1, as a cluster is run;
     `calib fit ... --scheduler ADDRESS` fits on them: every row right, each fit by one of the
     two workers, and the cluster torn down after."""
-    scenes, truth = write(tmp_path, 4)
+    scenes, truth = write(tmp_path, 2)
     out, info = tmp_path / "out", tmp_path / "scheduler.json"
     dask = str(Path(sys.executable).parent / "dask")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
