@@ -4,7 +4,7 @@ target, and fitted from OpenGL's default diffuse. Every scene file is `s<i>/scen
 the sweep names them by their folders.
 
     scenes, truth = write(tmp_path, 4)             # paths, {name: diffuse rgb}
-    run = calib(scenes, out, "--jobs", "2")        # a `calib fit` sweep as its own process
+    run = start_sweep(scenes, out, "--jobs", "2")  # a `calib fit` sweep as its own process
     check(out, truth)                              # every row there, and right
 """
 
@@ -23,6 +23,8 @@ SIZES = (20, 24)       # s0 at the first, the others at the second: the first fi
                        # in a process takes a moment, the next ones a fraction of a second
 DIFFUSE = ((0.6, 0.3, 0.2), (0.2, 0.5, 0.3), (0.3, 0.3, 0.7), (0.5, 0.5, 0.1))
 OPTIONS = ("--free", "materials.*.diffuse", "--no-init", "--quiet")
+CACHE = os.environ.get("CALIB_CACHE", "off")   # the session's (conftest.py), as collected:
+                                               # not the `job` fixture's "off"
 
 
 def write(folder: Path, n: int) -> tuple[list[Path], dict]:
@@ -48,10 +50,10 @@ def write(folder: Path, n: int) -> tuple[list[Path], dict]:
     return paths, truth
 
 
-def calib(scenes, out: Path, *extra, **popen) -> subprocess.Popen:
+def start_sweep(scenes, out: Path, *extra, **popen) -> subprocess.Popen:
     """`calib fit SCENES -o OUT/ OPTIONS EXTRA` as its own process (this checkout first on the
     path, the session's compilation cache in the environment)."""
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+    env = {**os.environ, "CALIB_CACHE": CACHE, "PYTHONPATH": os.pathsep.join(
         [str(ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])}
     return subprocess.Popen([sys.executable, "-m", "calib.cli", "fit", *map(str, scenes), "-o",
                              f"{out}/", *OPTIONS, *extra], env=env, stdout=subprocess.PIPE,

@@ -8,9 +8,8 @@ import time
 
 import pytest
 
-import calib.cli
 from calib.sweep import SweepError, names
-from sweep_scenes import calib, check, records, wait_for, write
+from sweep_scenes import check, records, start_sweep, wait_for, write
 
 
 def test_scenes_are_named_by_their_stem_or_else_by_their_folders(tmp_path):
@@ -45,12 +44,20 @@ def test_bad_sweeps_are_refused_before_anything_runs(two, job, argv, says):
     assert not out.exists()
 
 
-def test_an_unreachable_scheduler_is_one_line_with_its_address_within_seconds(two, job):
+@pytest.mark.parametrize("given", ["--scheduler", "DASK_SCHEDULER_ADDRESS"])
+def test_an_unreachable_scheduler_is_one_line_with_its_address_within_seconds(two, job, given,
+                                                                              monkeypatch):
     scenes, out = two
+    address = "tcp://127.0.0.1:9"
+    if given.startswith("--"):
+        argv, says = [given, address], f"--scheduler {address}"
+    else:
+        monkeypatch.setenv(given, address)
+        argv, says = [], f"DASK_SCHEDULER_ADDRESS = {address}"
     start = time.monotonic()
-    code, err = job("fit", *scenes, "-o", f"{out}/", "--scheduler", "tcp://127.0.0.1:9")
+    code, err = job("fit", *scenes, "-o", f"{out}/", *argv)
     assert time.monotonic() - start < 20
-    assert code == 2 and "--scheduler tcp://127.0.0.1:9: no Dask scheduler answered" in err[0]
+    assert code == 2 and f"{says}: no Dask scheduler answered" in err[0], err
     assert not out.exists()
 
 
@@ -96,7 +103,7 @@ def test_a_sweep_killed_in_the_middle_resumes_losing_nothing(tmp_path, job):
     bad.write_text("[viewport]\nwidth = 'wide'\n")
     sweep = scenes[:2] + [bad] + scenes[2:]
     out = tmp_path / "out"
-    first = calib(sweep, out)
+    first = start_sweep(sweep, out)
     try:
         wait_for(lambda: records(out), 120, "the first fit's record")
         os.kill(first.pid, signal.SIGKILL)
@@ -105,7 +112,7 @@ def test_a_sweep_killed_in_the_middle_resumes_losing_nothing(tmp_path, job):
     before = {p.name: p.read_bytes() for p in (out / "records").glob("*.json")}
     assert 1 <= len(before) < 4, sorted(before)
 
-    again = calib(sweep, out)
+    again = start_sweep(sweep, out)
     _, err = again.communicate(timeout=300)
     assert again.returncode == 1, err
     assert err.splitlines() == ["calib fit: error: bad: " + f"{bad}: viewport.width = 'wide': "

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import psutil
 
-from sweep_scenes import ROOT, calib, check, records, wait_for, write
+from sweep_scenes import ROOT, check, records, start_sweep, wait_for, write
 
 
 def _stop(processes) -> None:
@@ -42,7 +42,7 @@ def test_a_local_cluster_that_loses_a_worker_finishes_every_fit(tmp_path):
     No worker outlives the sweep."""
     scenes, truth = write(tmp_path, 4)
     out = tmp_path / "out"
-    sweep = calib(scenes, out, "--jobs", "2")
+    sweep = start_sweep(scenes, out, "--jobs", "2")
     me, seen, workers = psutil.Process(sweep.pid), set(), []
     try:
         workers = wait_for(lambda: w if len(w := _workers(me)) == 2 else None, 60,
@@ -67,13 +67,13 @@ def test_a_local_cluster_that_loses_a_worker_finishes_every_fit(tmp_path):
     assert not alive, f"{alive} outlived the sweep"
     assert not busy[0].is_running()
     check(out, truth)
-    assert busy[0].pid not in {_pid(r) for r in records(out).values()} - \
-        {_pid(r) for r in done.values()}
+    assert busy[0].pid not in {_pid(r) for r in records(out).values()}   # its fit ran again
 
 
-def _started(argv, **kw) -> subprocess.Popen:
-    return subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            cwd=ROOT, **kw)
+def _started(argv, log: Path, **kw) -> subprocess.Popen:
+    """A process of the cluster, its output in `log` (a pipe nobody reads would fill up)."""
+    with open(log, "w") as f:
+        return subprocess.Popen(argv, stdout=f, stderr=subprocess.STDOUT, cwd=ROOT, **kw)
 
 
 def test_a_sweep_on_a_scheduler_and_workers_started_apart(tmp_path):
@@ -86,22 +86,22 @@ def test_a_sweep_on_a_scheduler_and_workers_started_apart(tmp_path):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
         [str(ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])}
     procs = [_started([dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                              "--scheduler-file", str(info)], env=env)]
+                       "--scheduler-file", str(info)], tmp_path / "scheduler.log", env=env)]
     try:
         wait_for(lambda: info.is_file() and info.stat().st_size, 60, "the scheduler")
         address = json.loads(info.read_text())["address"]
-        for _ in range(2):
-            procs.append(_started([dask, "worker", address,
-                                   "--nthreads", "1", "--host", "127.0.0.1",
-                                   "--no-dashboard"], env=env))
-        sweep = calib(scenes, out, "--scheduler", address)
+        for i in range(2):
+            procs.append(_started([dask, "worker", address, "--nthreads", "1", "--host",
+                                   "127.0.0.1", "--no-dashboard"], tmp_path / f"worker{i}.log",
+                                  env=env))
+        sweep = start_sweep(scenes, out, "--scheduler", address)
         _, err = sweep.communicate(timeout=240)
         assert sweep.returncode == 0, err
         check(out, truth)
         tree = {c.pid for p in procs[1:] for c in [psutil.Process(p.pid),
                                                    *psutil.Process(p.pid).children(True)]}
-        ran = {json.loads((out / "records" / f"{n}.json").read_text())["worker"] for n in truth}
-        assert {int(w.rsplit(":", 1)[1]) for w in ran} <= tree, (ran, tree)
+        ran = {_pid(r) for r in records(out).values()}
+        assert ran <= tree, (ran, tree)
     finally:
         everything = []
         for p in procs:
@@ -111,7 +111,7 @@ def test_a_sweep_on_a_scheduler_and_workers_started_apart(tmp_path):
                 pass
         for p in procs:
             p.send_signal(signal.SIGTERM)
-        gone, alive = psutil.wait_procs(everything, timeout=20)
+        _, alive = psutil.wait_procs(everything, timeout=20)
         _stop(alive)
         for p in procs:
             p.wait(10)

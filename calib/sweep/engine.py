@@ -80,12 +80,12 @@ def _dask():
     return dask, distributed
 
 
-def _connect(distributed, address: str):
+def _connect(distributed, address: str, given: str):
     try:
         return distributed.Client(address, timeout=CONNECT_S, set_as_default=False)
     except Exception as e:  # noqa: BLE001  (a timeout, a refused or malformed address)
         line = " ".join(str(e).split()) or type(e).__name__
-        raise SweepError(f"--scheduler {address}: no Dask scheduler answered within "
+        raise SweepError(f"{given} {address}: no Dask scheduler answered within "
                          f"{CONNECT_S} s ({line}); start one (dask scheduler) or give its "
                          "address") from None
 
@@ -102,8 +102,10 @@ def open_engine(jobs: int | None = None, scheduler: str | None = None, warn=prin
     if jobs is not None and scheduler is not None:
         raise SweepError(f"--jobs {jobs} and --scheduler {scheduler}: a cluster has its own "
                          "workers; give one of them")
+    given = "--scheduler"
     if scheduler is None and jobs is None:
         scheduler = os.environ.get("DASK_SCHEDULER_ADDRESS") or None
+        given = "DASK_SCHEDULER_ADDRESS ="
     jobs = jobs or 1
     if scheduler is None and jobs == 1:
         yield InProcess()
@@ -111,7 +113,7 @@ def open_engine(jobs: int | None = None, scheduler: str | None = None, warn=prin
     found = _dask()
     if found is None:
         if scheduler is not None:
-            raise SweepError(f"--scheduler {scheduler}: needs Dask distributed, which is not "
+            raise SweepError(f"{given} {scheduler}: needs Dask distributed, which is not "
                              f"installed: {INSTALL}")
         warn(f"--jobs {jobs}: Dask distributed is not installed, so the fits run in this "
              f"process, one at a time; for workers: {INSTALL}")
@@ -120,7 +122,7 @@ def open_engine(jobs: int | None = None, scheduler: str | None = None, warn=prin
     dask, distributed = found
     with dask.config.set({"distributed.worker.multiprocessing-method": "spawn"}):
         if scheduler is not None:
-            client, cluster = _connect(distributed, scheduler), None
+            client, cluster = _connect(distributed, scheduler, given), None
             n = len(client.scheduler_info().get("workers", {}))
             description = f"on the cluster at {scheduler} ({n} workers now)"
         else:

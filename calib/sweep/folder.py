@@ -58,9 +58,9 @@ def check(outdir: Path, jobs: list[Job], options: dict) -> None:
         want = _manifest(jobs, options)
         if have != want:
             what = [k for k in ("scenes", "options") if have.get(k) != want[k]] or ["schema"]
-            raise SweepError(f"-o {outdir}: holds another sweep's results (its {' and '.join(what)} "
-                             f"differ, see {where}); give another OUTDIR, or the same scenes "
-                             "and options to resume it")
+            raise SweepError(f"-o {outdir}: holds another sweep's results (its "
+                             f"{' and '.join(what)} differ, see {where}); give another OUTDIR, "
+                             "or the same scenes and options to resume it")
     elif outdir.is_dir() and any(outdir.iterdir()):
         raise SweepError(f"-o {outdir}: holds files that are no sweep's; give an empty or new "
                          "folder")
