@@ -65,13 +65,14 @@ def _stack(views: list):
     return jax.tree_util.tree_unflatten(tree, leaves)
 
 
-def stack(views) -> tuple[Batch, ...]:
-    """The views grouped by lighting key (one program each), each group stacked."""
+def stack(views, sizes=view_rows) -> tuple[Batch, ...]:
+    """The views grouped by lighting key (one program each), each group stacked; sizes(view):
+    its residual rows (what `each` cuts a view's output back to)."""
     groups: dict = {}
     for i, v in enumerate(views):
         groups.setdefault(v.key, []).append(i)
     return tuple(Batch(_stack([views[i] for i in g]), tuple(g),
-                       tuple(view_rows(views[i]) for i in g),
+                       tuple(sizes(views[i]) for i in g),
                        tuple(len(views[i].geometry.eye_positions) for i in g))
                  for g in groups.values())
 

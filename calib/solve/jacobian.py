@@ -121,6 +121,10 @@ class Units(eqx.Module):
             yield x[start:start + n].reshape(cls.shape[0], per, *x.shape[1:]), cls
             start += n
 
+    def row_classes(self) -> jax.Array:
+        """(rows,) the class of every row."""
+        return jnp.concatenate([jnp.repeat(cls, per) for cls, per in zip(self.classes, self.per)])
+
 
 def units(classes: tuple, batches, reduce: bool, n_prior: int) -> Units:
     """The residual's `Units` (a pytree: its class arrays are computed from data in the

@@ -27,9 +27,9 @@ from dataclasses import dataclass, replace
 import equinox as eqx
 import jax
 import numpy as np
-from scipy.optimize import lsq_linear
 
-from .least_squares import jacobian
+from ..problem.targets import to_display
+from .scan import face_codes, plan_of, run_scan, scan_data
 
 GRID = np.geomspace(1.0, 128.0, 22)
 SAMPLE = 6000  # counted pixels per view used by the scan
@@ -51,43 +51,30 @@ class Profile:
     pixels: int
 
 
-def _codes(view, sel) -> np.ndarray:
-    """(Q,) the face of each counted fragment `sel`: 2·material + 1 for a back face lit with
-    the back side (two-sided lighting), else 2·material."""
-    frags = view.geometry.frags
-    mat = np.asarray(view.geometry.material)[np.asarray(frags.vertex)[sel, 0]]
-    back = ~np.asarray(frags.front)[np.asarray(frags.tri)[sel]] & view.key.two_side
-    return 2 * mat + back
-
-
 def _face_codes(names: tuple, faces: set) -> np.ndarray:
     """The codes of face names ("NAME", "NAME.back") over material `names`."""
     return np.array([2 * k + b for k, n in enumerate(names) for b, f in ((0, n), (1, n + ".back"))
                      if f in faces], int)
 
 
-def _sample_views(problem, rng):
-    """Views cut to a pixel subsample, and per row (pixel channel) its face code and whether
-    the target channel is unsaturated."""
-    views, codes, usable = [], [], []
-    for view in problem.views:
+def _sample_views(problem, values, rng):
+    """Views cut to a pixel subsample, and per view (Q, 3) its display values at `values`
+    (a fitted exposure moves them) and whether each target channel is unsaturated."""
+    views, shown, usable = [], [], []
+    exposed = any(v.linear is not None for v in problem.views)
+    state = problem.params.state(np.asarray(values, np.float64)) if exposed else None
+    for k, view in enumerate(problem.views):
         q = len(view.sel)
         keep = np.sort(rng.choice(q, SAMPLE, replace=False)) if q > SAMPLE else np.arange(q)
         cut = lambda a: None if a is None else np.asarray(a)[keep]
         views.append(eqx.tree_at(lambda v: (v.sel, v.target, v.sqrt_w, v.linear), view,
                                  (cut(view.sel), cut(view.target), cut(view.sqrt_w),
                                   cut(view.linear)), is_leaf=lambda x: x is None))
-        codes.append(np.repeat(_codes(view, np.asarray(view.sel)[keep]), 3))
         y = np.asarray(view.target)[keep]
-        usable.append(((y > 0.5 / 255) & (y < 254.5 / 255)).reshape(-1))
-    return tuple(views), np.concatenate(codes), np.concatenate(usable)
-
-
-def _bounded_lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """argmin ||A x − b|| over x in [0, 1]^k for a tall A (m, k): reduced by a QR to the
-    equivalent k × k problem ||R x − Qᵀb||, which the bounded solver then takes cheaply."""
-    q, r = np.linalg.qr(A)
-    return lsq_linear(r, q.T @ b, bounds=(0.0, 1.0), method="bvls").x
+        usable.append((y > 0.5 / 255) & (y < 254.5 / 255))
+        shown.append(y if view.linear is None else to_display(
+            np.asarray(view.linear)[keep], "linear", problem.exposure(k, state), np))
+    return tuple(views), shown, usable
 
 
 def _plan(params):
@@ -125,50 +112,30 @@ def profiles(problem, values, seed: int = 0, steps: int = 2) -> list[Profile]:
 
 def _scan(problem, values, seed, at_values, steps, from_small) -> list[Profile]:
     """The scan of `profiles`; from_small: linearize once at colors of 1e-3 (nothing clamps
-    there, the model is affine in the colors), as the start does from OpenGL's defaults."""
+    there, the model is affine in the colors), as the start does from OpenGL's defaults.
+    Every grid value in one compiled call (calib.solve.scan); the grid has len(GRID) + one
+    value per scanned group either way (the start repeats GRID's last), so the start and the
+    profiles run one program."""
     plan, all_colors = _plan(problem.params)
     if not plan:
         return []
     names = problem.views[0].geometry.material_names
-    views, row_code, usable = _sample_views(problem, np.random.default_rng(seed))
-    # the fit's own residual and Jacobian programs, on the per-pixel rows of the sample
-    scan = replace(problem, views=jax.device_put(views), loss="rgb", reduce=False, prior=None)
-    every = np.concatenate([_codes(v, np.asarray(v.sel)) for v in problem.views])
-    codes = {i: _face_codes(names, fc) for i, fc, _, _ in plan}
-    rows = {i: np.isin(row_code, codes[i]) for i in codes}
-    cols = {i: c for i, _, _, c in plan}
-    own = [np.asarray(values)[c] for _, _, c, _ in plan] if at_values else []
-    grid = np.unique(np.concatenate([GRID] + own))
-    cost = {i: np.full(len(grid), np.inf) for i in rows}
-    found = {i: np.zeros((len(grid), len(cols[i]))) for i in rows}
-    for k, s in enumerate(grid):
-        v = np.array(values, np.float64)
-        for _, _, c, _ in plan:
-            v[c] = s
-        if from_small:
-            for c in all_colors:
-                v[c] = 1e-3  # inside (0, 1): nothing clamps, the model is affine
-        for _ in range(steps):
-            r0 = np.asarray(scan.residual(v))
-            J = jacobian(scan, v)
-            for i, mine in rows.items():
-                fit_rows = np.flatnonzero(mine & usable)
-                if len(fit_rows) and len(cols[i]):
-                    Jr = J[np.ix_(fit_rows, cols[i])]
-                    v[cols[i]] = _bounded_lstsq(Jr, Jr @ v[cols[i]] - r0[fit_rows])
-                else:  # nothing to fit the colors to: they keep their values
-                    v[cols[i]] = np.asarray(values)[cols[i]]
-        # judge each material's colors by the real (clamped) cost over all its pixels
-        r = np.asarray(scan.residual(v))
-        for i, mine in rows.items():
-            cost[i][k] = float(np.sum(r[mine] ** 2))
-            found[i][k] = v[cols[i]]
-    out = []
-    for i, mine in rows.items():
-        if mine.any():
-            out.append(Profile(i, grid, cost[i], cols[i], found[i], int(mine.sum()) // 3,
-                               int(np.isin(every, codes[i]).sum())))
-    return out
+    views, shown, usable = _sample_views(problem, values, np.random.default_rng(seed))
+    # the fit's own residual, on the per-pixel rows of the sample
+    scan = replace(problem, views=views, loss="rgb", reduce=False, prior=None)
+    codes = [_face_codes(names, fc) for _, fc, _, _ in plan]
+    member = lambda c: np.stack([np.isin(c, g) for g in codes], axis=1)   # (Q, P)
+    program = plan_of(scan, [(c, cols) for _, _, c, cols in plan], all_colors)
+    data = scan_data(scan, program, shown, usable, member)
+    own = [np.asarray(values)[c] for _, _, c, _ in plan]
+    padded = np.concatenate([GRID] + (own if at_values else [GRID[-1:]] * len(plan)))
+    grid, first = np.unique(padded, return_index=True)
+    cost, found = run_scan(program, data, padded, values, steps, from_small)
+    sampled = sum(member(face_codes(v, np.asarray(v.sel))).sum(axis=0) for v in views)
+    pixels = sum(member(face_codes(v, np.asarray(v.sel))).sum(axis=0) for v in problem.views)
+    return [Profile(i, grid, cost[first, p], cols, found[first][:, cols], int(sampled[p]),
+                    int(pixels[p]))
+            for p, (i, _, _, cols) in enumerate(plan) if sampled[p]]
 
 
 def initial_values(problem, seed: int = 0) -> np.ndarray:

@@ -1,0 +1,300 @@
+"""The shininess scan as one compiled program: the grid of shininess values is a batch axis.
+
+For every grid value s at once (`jax.vmap`), from the values v (n,):
+
+    v[shininess of every scanned group] = s;  v[every material color] = 1e-3 (from_small)
+    repeat `steps` times:                     (a dynamic count: the start takes 1, profiles 2)
+        per scanned group i, its color columns c_i and rows R_i (its faces' unsaturated ones):
+            v[c_i] = argmin over [0, 1]^k ‖J[R_i, c_i] x − (J[R_i, c_i] v[c_i] − r[R_i])‖
+    cost_i = Σ r(v)² over group i's rows (clamped: the real cost)
+
+i.e. a bounded Gauss–Newton step on each group's colors with the shininess held, solved
+exactly on its normal equations J_iᵀW_iJ_i (calib.solve.bounded; a group's colors fall into
+independent blocks by channel: a material's red colors read only red rows). Nothing goes back
+to the host between grid values or steps, and the start scan and the profiles run the same
+program (the grid has the same length for both): it is compiled once per fit's shapes.
+
+The rows are per-pixel rows of a subsample (calib.solve.start), but the program never forms
+them where the pixel is a mix of vertex colors (Gouraud or flat). With C (K, R, 3) the clamped
+corner colors of the sample's K triangles (R = 3 corners, 1 for flat) and β_p a pixel's
+barycentrics, every sum over a triangle's pixels is one over its statistics, per channel c:
+
+    G_tc = Σ_p u_pc w_p β_p β_pᵀ,  b_tc = Σ_p u_pc w_p y_pc β_p     (u: the channel is fitted)
+    J_iᵀW_iJ_i = Σ_t,c D_tcᵀ G_tc D_tc,   J_iᵀW_i r = Σ_t,c D_tcᵀ (G_tc C_tc − b_tc)
+    cost_i = Σ_t,c C_tcᵀ G⁰_t C_tc − 2 C_tcᵀ b⁰_tc + Σ_p w_p |y_p|²  (G⁰, b⁰: every channel)
+
+with D = ∂C/∂v_c by forward mode at the visible vertices: the same numbers as the rows'
+(calib.problem.residual's reduction, with a channel mask), at the cost of the mesh instead of
+the pixels. Per-fragment lighting ("phong") has no such statistics and keeps the rows.
+
+    costs, values = run_scan(problem, plan, grid, values, steps, from_small)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from model.lighting import LightingKey
+from model.render import vertex_colors
+
+from ..problem.batch import each, stack
+from ..problem.params import Params
+from ..problem.residual import rows as plain_rows, view_lighting
+from .bounded import bounded_lstsq
+from .jacobian import columns
+from .least_squares import Config, config, structure_of
+from .programs import compiled
+
+
+@dataclass(frozen=True)
+class ScanPlan:
+    """The static part of a scan (hashable, exact repr): the residual's Config; per scanned
+    group its shininess components, its color components and their blocks (positions in its
+    color components, one block per channel); every material color's components; `reduced`:
+    by triangle statistics (else per-pixel rows)."""
+
+    config: Config
+    shininess: tuple
+    colors: tuple
+    blocks: tuple
+    all_colors: tuple
+    reduced: bool
+
+
+def plan_of(problem, scanned, all_colors) -> ScanPlan:
+    """The ScanPlan of the sampled per-pixel `problem` for `scanned`, per group (shininess
+    components, color components), and `all_colors` (component arrays)."""
+    channel = np.concatenate([np.arange(g.size) for g in problem.params.groups])
+    as_tuple = lambda c: tuple(int(j) for j in c)
+    blocks = tuple(tuple(as_tuple(np.flatnonzero(channel[np.asarray(c, int)] == ch))
+                         for ch in np.unique(channel[np.asarray(c, int)])) for _, c in scanned)
+    return ScanPlan(config(problem), tuple(as_tuple(s) for s, _ in scanned),
+                    tuple(as_tuple(c) for _, c in scanned), blocks,
+                    as_tuple(np.concatenate([np.asarray(c, int) for c in all_colors] or [[]])),
+                    not problem.views[0].geometry.phong)
+
+
+class ScanView(eqx.Module):
+    """One view's sample reduced per triangle (the module's statistics): its geometry (no
+    fragments), eye, center and key; corner (K, R) vertex ids, front (K,), G (K, 3, R, R),
+    b (K, 3, R), G0 (K, R, R), b0 (K, 3, R), member (K, P) 1 where the triangle is one of
+    scanned group p's faces."""
+
+    geometry: object
+    eye: np.ndarray
+    center: np.ndarray
+    key: LightingKey = eqx.field(static=True)
+    corner: np.ndarray
+    front: np.ndarray
+    G: np.ndarray
+    b: np.ndarray
+    G0: np.ndarray
+    b0: np.ndarray
+    member: np.ndarray
+
+
+def reduce_sample(view, shown: np.ndarray, usable: np.ndarray, member) -> tuple:
+    """(ScanView, Σ w|y|² per group (P,)) of a sampled per-pixel ViewData: shown (Q, 3) its
+    display values, usable (Q, 3) the channels fitted, member(codes (K,)) -> (K, P) bool."""
+    frags, sel = view.geometry.frags, np.asarray(view.sel)
+    tri = np.asarray(frags.tri)[sel]
+    slots, first, inv = np.unique(tri, return_index=True, return_inverse=True)
+    K = len(slots)
+    w = np.asarray(view.sqrt_w, np.float64) ** 2
+    flat = view.geometry.flat_vertex
+    if flat is not None:
+        beta, corner = np.ones((len(sel), 1)), np.asarray(flat)[sel][first][:, None]
+    else:
+        beta, corner = np.asarray(frags.bary)[sel], np.asarray(frags.vertex)[sel][first]
+    R = beta.shape[1]
+    outer = beta[:, :, None] * beta[:, None, :]
+    uw = usable * w[:, None]
+    total = lambda x: _segment_sum(inv, K, x)
+    G = total(uw[:, :, None, None] * outer[:, None])
+    b = total((uw * shown)[:, :, None] * beta[:, None, :])
+    G0 = total(w[:, None, None] * outer)
+    b0 = total((w[:, None] * shown)[:, :, None] * beta[:, None, :])
+    code = np.zeros(K, int)
+    code[inv] = face_codes(view, sel)
+    member = member(code)
+    yy = (w * np.sum(shown ** 2, axis=1)) @ member[inv]
+    geometry = eqx.tree_at(lambda g: (g.frags, g.flat_vertex), view.geometry, (None, None),
+                           is_leaf=lambda x: x is None)
+    return ScanView(geometry, view.eye, view.center, view.key, corner.astype(np.int32),
+                    np.asarray(frags.front)[slots], G, b, G0, b0,
+                    member.astype(np.float64)), yy
+
+
+def _segment_sum(ids: np.ndarray, k: int, x: np.ndarray) -> np.ndarray:
+    """(k, ...) the sums of x (Q, ...) over rows with the same id (ids (Q,) in [0, k))."""
+    flat = x.reshape(len(x), -1)
+    return np.stack([np.bincount(ids, flat[:, f], k) for f in range(flat.shape[1])],
+                    axis=1).reshape((k,) + x.shape[1:])
+
+
+def face_codes(view, sel) -> np.ndarray:
+    """(Q,) the face of each counted fragment `sel`: 2·material + 1 for a back face lit with
+    the back side (two-sided lighting), else 2·material."""
+    frags = view.geometry.frags
+    mat = np.asarray(view.geometry.material)[np.asarray(frags.vertex)[sel, 0]]
+    back = ~np.asarray(frags.front)[np.asarray(frags.tri)[sel]] & view.key.two_side
+    return 2 * mat + back
+
+
+def _corner_colors(view: ScanView, state, dtype):
+    """(K, R, 3) the clamped corner colors of the view's triangles."""
+    front, back = vertex_colors(view.geometry, view_lighting(view, state), view.key, dtype)
+    table, corner = front, jnp.asarray(view.corner)
+    if back is not None:
+        table = jnp.concatenate([front, back])
+        corner = corner + front.shape[0] * ~jnp.asarray(view.front)[:, None]
+    return table[corner].astype(jnp.float64)
+
+
+def _reduced_terms(plan, data, v):
+    """Per scanned group, (J_iᵀW_iJ_i (k, k), J_iᵀW_i r (k,)) from the triangle statistics."""
+    batches, base = data[:2]
+    dtype = jnp.dtype(plan.config.spec.dtype)
+    needed = sorted({j for c in plan.colors for j in c})
+    seeds = jnp.eye(len(v), dtype=jnp.float64)[np.asarray(needed, int)]
+    at = {j: k for k, j in enumerate(needed)}
+    params = Params(base, plan.config.spec.groups)
+
+    def one_view(view):
+        color = lambda u: _corner_colors(view, params.state(u.astype(dtype)), dtype)
+        C, D = jax.vmap(lambda s: jax.jvp(color, (v,), (s,)), out_axes=(None, -1))(seeds)
+        resid = jnp.einsum("kcrs,ksc->krc", view.G, C) - jnp.swapaxes(view.b, 1, 2)
+        out = []
+        for i, cols in enumerate(plan.colors):
+            Di = D[..., np.asarray([at[j] for j in cols], int)]          # (K, R, 3, k)
+            m = view.member[:, i]
+            GD = jnp.einsum("kcrs,kscb->krcb", view.G, Di)
+            out.append((jnp.einsum("k,krca,krcb->ab", m, Di, GD),
+                        jnp.einsum("k,krca,krc->a", m, Di, resid)))
+        return out
+
+    return _summed(each(batches, one_view, cut=None))
+
+
+def _reduced_costs(plan, data, v):
+    """(P,) Σ r² over each scanned group's rows of the sample."""
+    batches, base, yy = data
+    dtype = jnp.dtype(plan.config.spec.dtype)
+    state = Params(base, plan.config.spec.groups).state(v.astype(dtype))
+
+    def one_view(view):
+        C = _corner_colors(view, state, dtype)
+        quad = jnp.einsum("krc,krs,ksc->k", C, view.G0, C) - 2 * jnp.einsum(
+            "krc,kcr->k", C, view.b0)
+        return quad @ view.member
+
+    return sum(each(batches, one_view, cut=None)) + yy
+
+
+def _summed(per_view: list):
+    return jax.tree_util.tree_map(lambda *xs: sum(xs), *per_view)
+
+
+def _pixel_terms(plan, data, v):
+    """Per scanned group, its normal equations from the per-pixel rows (any shading)."""
+    rows_data, weights = data[0], data[1]
+    fn, colors, reads = _pixel_setup(plan, rows_data, len(v))
+    r, js = columns(fn, colors, v)
+    out = []
+    for i, cols in enumerate(plan.colors):
+        A = js[:, np.asarray(colors)[np.asarray(cols, int)]] * reads[i]    # (rows, k)
+        Aw = A * weights[i][:, None]
+        out.append((Aw.T @ A, Aw.T @ r))
+    return out
+
+
+def _pixel_costs(plan, data, v):
+    rows_data, _, costs_of = data
+    fn, _, _ = _pixel_setup(plan, rows_data, len(v))
+    r = fn(v)
+    return costs_of @ (r * r)
+
+
+def _pixel_setup(plan, rows_data, n):
+    """The rows as a function of v (float64), the column groups, and per scanned group
+    (rows, k) where its rows read its columns (a row shares a tangent with values it does
+    not read)."""
+    cfg = plan.config
+    dtype = jnp.dtype(cfg.spec.dtype)
+    fn = lambda u: plain_rows(cfg.spec, u.astype(dtype), rows_data).astype(jnp.float64)
+    if cfg.colors is None:
+        return fn, tuple(range(n)), [1.0] * len(plan.colors)
+    units, P = structure_of(cfg, rows_data)
+    by_row = jnp.asarray(np.asarray(P).any(axis=1), jnp.float64)[units.row_classes()]
+    return fn, cfg.colors, [by_row[:, np.asarray(c, int)] for c in plan.colors]
+
+
+def scan_program(plan: ScanPlan, grid, values, data, steps, from_small):
+    """(costs (G, P), values (G, n)) over `grid` (G,): see the module. data: (batches of
+    ScanView, base State, Σ w|y|² (P,)) reduced, or (the sample's per-pixel data, weights
+    (P, rows) of the rows each group's colors are fitted to, costs_of (P, rows) the rows each
+    group's cost sums); steps: Gauss–Newton steps (int32 scalar); from_small: bool scalar."""
+    terms, costs = (_reduced_terms, _reduced_costs) if plan.reduced else \
+        (_pixel_terms, _pixel_costs)
+    fitted = _fitted(plan, data)
+
+    def step(_, v):
+        for i, ((H, q), cols, blocks) in enumerate(zip(terms(plan, data, v), plan.colors,
+                                                       plan.blocks)):
+            if not cols:
+                continue
+            c = np.asarray(cols, int)
+            x = bounded_lstsq(H, H @ v[c] - q, blocks)
+            # nothing to fit the colors to: they keep their values
+            v = v.at[c].set(jnp.where(fitted[i], x, values[c]))
+        return v
+
+    def one(s):
+        v = values
+        for cols in plan.shininess:
+            v = v.at[np.asarray(cols, int)].set(s)
+        if plan.all_colors:
+            small = v.at[np.asarray(plan.all_colors, int)].set(1e-3)  # nothing clamps there
+            v = jnp.where(from_small, small, v)
+        v = jax.lax.fori_loop(0, steps, step, v)
+        return costs(plan, data, v), v
+
+    return jax.vmap(one)(grid)
+
+
+def _fitted(plan, data) -> list:
+    """Per scanned group, whether any of its rows is fitted (a traced bool)."""
+    if plan.reduced:
+        batches = data[0]
+        return [sum(jnp.sum(b.views.member[..., i] * jnp.sum(jnp.abs(b.views.G), (2, 3, 4)))
+                    for b in batches) > 0 for i in range(len(plan.colors))]
+    return [jnp.any(data[1][i] > 0) for i in range(len(plan.colors))]
+
+
+def scan_data(problem, plan: ScanPlan, shown, usable, member):
+    """The data `scan_program` reads for the sampled `problem`: shown, usable per view (Q, 3)
+    display values and fitted channels; member(codes (Q,)) -> (Q, P) bool."""
+    if not plan.reduced:
+        mine = np.concatenate([member(face_codes(v, np.asarray(v.sel))) for v in
+                               problem.views]).T.repeat(3, axis=1)
+        fit = mine & np.concatenate([u.reshape(-1) for u in usable])
+        return (problem.data, jnp.asarray(fit, jnp.float64), jnp.asarray(mine, jnp.float64))
+    views, yy = zip(*(reduce_sample(v, y, u, member)
+                      for v, y, u in zip(problem.views, shown, usable)))
+    batches = stack(views, sizes=lambda v: 0)
+    return (jax.device_put(batches), problem.params.base, jnp.asarray(sum(yy), jnp.float64))
+
+
+def run_scan(plan: ScanPlan, data, grid, values, steps: int,
+             from_small: bool) -> tuple[np.ndarray, np.ndarray]:
+    """`scan_program` compiled for `data`'s shapes (one program for any grid values, step
+    count and start), run; (costs (G, P), values (G, n)) on the host."""
+    args = (jnp.asarray(grid, jnp.float64), jnp.asarray(values, jnp.float64), data,
+            jnp.asarray(steps, jnp.int32), jnp.asarray(from_small))
+    costs, found = compiled(scan_program, plan, *args)(*args)
+    return np.asarray(costs), np.asarray(found)

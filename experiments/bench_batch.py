@@ -1,0 +1,229 @@
+"""Benchmark: where a fit's time goes, stage by stage, cold and warm, for two code trees.
+
+    python experiments/bench_batch.py --section stages [--before /tmp/before] [--repeat 3]
+                                      [--scene examples/references/masonry/scene.toml]
+
+stages: `calib.fit.fit` of the scene (the default free set), in a fresh process per code tree
+(this checkout, and with --before another checkout of the project, e.g. a
+`git worktree add /tmp/before <commit>`), without a persistent compilation cache. The first
+fit of the process is *cold* (every program traced and compiled), the next --repeat fits are
+*warm* (the programs in memory; figures are their medians). Each stage is the time spent in
+the functions `calib.fit` calls for it, wrapped where `calib.fit` names them:
+
+    load + setup             model.load_scene, calib.problem.setup
+    start scan               calib.solve.initial_values (the shininess grid)
+    solve                    calib.solve.solve (every start of the multi-start)
+    fitted images + outliers fitted_images, outliers.find and refit (its solve included), degenerate
+    diagnosis                calib.results.diagnose (with the shininess profiles)
+    held-out views           the held-out views' images and errors
+    total                    load + the whole calib.fit
+
+and is split into *compile* (tracing, lowering and XLA compilation, the union of the spans
+JAX reports for them) and *run* (the rest). The trees' fitted values and the largest
+difference between them are reported too. Figures go to --out (JSON) and stdout as a table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENE = ROOT / "examples" / "references" / "masonry" / "scene.toml"
+STAGES = ("load + setup", "start scan", "solve", "fitted images + outliers", "diagnosis",
+          "held-out views", "total")
+# the names calib.fit calls each stage by (those a code tree lacks are skipped)
+HOOKS = {"setup": "load + setup", "initial_values": "start scan", "solve": "solve",
+         "fitted_images": "fitted images + outliers", "find": "fitted images + outliers",
+         "refit": "fitted images + outliers", "degenerate": "fitted images + outliers",
+         "diagnose": "diagnosis", "view_image": "held-out views",
+         "load_target": "held-out views", "image_errors": "held-out views"}
+COMPILE_EVENTS = ("/jax/core/compile/jaxpr_trace_duration",
+                  "/jax/core/compile/jaxpr_to_mlir_module_duration",
+                  "/jax/core/compile/backend_compile_duration")
+
+
+class Clock:
+    """Per stage, wall seconds and the compile spans inside them (JAX's time-span events)."""
+
+    def __init__(self):
+        self.wall, self.spans, self.stage = {}, [], None
+
+    def listen(self, event, start, end, **_):
+        if event in COMPILE_EVENTS:
+            self.spans.append((start, end))
+
+    def timed(self, fn, stage):
+        def wrapper(*args, **kwargs):
+            if self.stage is not None:  # nested in a stage already timed
+                return fn(*args, **kwargs)
+            self.stage, t0 = stage, time.time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.wall.setdefault(stage, []).append((t0, time.time()))
+                self.stage = None
+        return wrapper
+
+    def stages(self, start, end) -> dict:
+        """{stage: {"wall", "compile", "run"}} seconds for the calls in [start, end]."""
+        merged = _union(self.spans)
+        out = {}
+        for stage, calls in self.wall.items():
+            calls = [(a, b) for a, b in calls if a >= start and b <= end]
+            wall = sum(b - a for a, b in calls)
+            comp = sum(_overlap(merged, a, b) for a, b in calls)
+            out[stage] = {"wall": wall, "compile": comp, "run": wall - comp}
+        comp = _overlap(merged, start, end)
+        out["total"] = {"wall": end - start, "compile": comp, "run": end - start - comp}
+        return out
+
+
+def _union(spans):
+    out = []
+    for a, b in sorted(spans):
+        if out and a <= out[-1][1]:
+            out[-1][1] = max(out[-1][1], b)
+        else:
+            out.append([a, b])
+    return out
+
+
+def _overlap(merged, a, b) -> float:
+    return sum(max(0.0, min(b, y) - max(a, x)) for x, y in merged)
+
+
+def child(scene_path: Path, repeat: int) -> dict:
+    """Run in the tree under test: one cold and `repeat` warm fits, timed stage by stage."""
+    from jax._src import monitoring
+
+    clock = Clock()
+    monitoring.register_event_time_span_listener(clock.listen)
+    import calib.fit  # noqa: F401  (the package's `fit` shadows its module's name)
+    from model import load_scene
+
+    fit_module = sys.modules["calib.fit"]
+
+    for name, stage in HOOKS.items():
+        if hasattr(fit_module, name):
+            setattr(fit_module, name, clock.timed(getattr(fit_module, name), stage))
+    runs = []
+    for _ in range(1 + repeat):
+        t0 = time.time()
+        clock.stage, t_load = "load + setup", time.time()
+        scene = load_scene(scene_path)
+        clock.wall.setdefault("load + setup", []).append((t_load, time.time()))
+        clock.stage = None
+        result = fit_module.fit(scene)
+        t1 = time.time()
+        runs.append({"stages": clock.stages(t0, t1), "status": result.solution.status,
+                     "steps": int(result.solution.steps),
+                     "values": [float(v) for v in result.values],
+                     "stderr": [float(v) for v in result.diagnosis.stderr],
+                     "identified": [bool(v) for v in result.diagnosis.identified],
+                     "flat": list(result.diagnosis.flat),
+                     "labels": list(result.diagnosis.labels)})
+    return {"cold": runs[0], "warm": runs[1:]}
+
+
+def run_tree(tree: Path, scene: Path, repeat: int) -> dict:
+    """The child in a fresh process with `tree` first on the path, no compilation cache."""
+    env = {k: v for k, v in os.environ.items() if k not in ("CALIB_CACHE", "JAX_COMPILATION_CACHE_DIR")}
+    env["PYTHONPATH"] = str(tree)
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", "--scene", str(scene),
+           "--repeat", str(repeat)]
+    proc = subprocess.run(cmd, env=env, cwd=tree, capture_output=True, text=True, check=False)
+    if proc.returncode:
+        raise RuntimeError(f"{tree}: {proc.stderr[-2000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def _median(runs: list, stage: str, part: str) -> float:
+    return statistics.median(r["stages"].get(stage, {}).get(part, 0.0) for r in runs)
+
+
+def table(results: dict) -> str:
+    """Markdown: per stage, per tree, cold (compile + run) and warm."""
+    trees = list(results)
+    head = "| stage | " + " | ".join(f"{t} cold (s) | {t} cold compile | {t} warm (s)"
+                                     for t in trees) + " |"
+    lines = [head, "|---|" + "---:|" * (3 * len(trees))]
+    for stage in STAGES:
+        cells = []
+        for t in trees:
+            cold, warm = results[t]["cold"]["stages"].get(stage), results[t]["warm"]
+            cells += [f"{cold['wall']:.2f}" if cold else "—",
+                      f"{cold['compile']:.2f}" if cold else "—",
+                      f"{_median(warm, stage, 'wall'):.3f}"]
+        name = f"**{stage}**" if stage == "total" else stage
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def compare_values(results: dict) -> list:
+    """Per value, where the trees' warm fits differ: the difference in the before tree's
+    standard errors."""
+    if len(results) < 2:
+        return []
+    (na, a), (nb, b) = list(results.items())[:2]
+    ra, rb = a["warm"][0], b["warm"][0]
+    out = []
+    for label, va, vb, se in zip(ra["labels"], ra["values"], rb["values"], rb["stderr"]):
+        out.append({"label": label, na: va, nb: vb, "difference": va - vb,
+                    "in_stderr": (va - vb) / se if se == se and se > 0 else None})
+    return out
+
+
+def section_stages(a) -> dict:
+    trees = {"after": ROOT}
+    if a.before:
+        trees = {"before": a.before, "after": ROOT}
+    results = {}
+    for name, tree in trees.items():
+        print(f"stages: {name} ({tree}) ...", flush=True)
+        results[name] = run_tree(Path(tree), a.scene, a.repeat)
+    print(table(results))
+    diffs = compare_values(results)
+    if diffs:
+        worst = max(diffs, key=lambda d: abs(d["in_stderr"] or 0.0))
+        print(f"largest value difference: {worst['label']} {worst['difference']:+.3g} "
+              f"({worst['in_stderr']} s.e.)")
+        for name in results:
+            r = results[name]["warm"][0]
+            print(f"  {name}: {r['status']}, {r['steps']} steps, flat {r['flat']}, "
+                  f"identified {sum(r['identified'])}/{len(r['identified'])}")
+    return {"scene": str(a.scene), "repeat": a.repeat, "trees": {k: str(v) for k, v in trees.items()},
+            "results": results, "values": diffs, "table": table(results)}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--section", choices=("stages",), default="stages")
+    ap.add_argument("--scene", type=Path, default=SCENE)
+    ap.add_argument("--before", type=Path, help="another checkout to time side by side")
+    ap.add_argument("--repeat", type=int, default=3, help="warm fits (median)")
+    ap.add_argument("--out", type=Path, help="JSON with every figure")
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.child:
+        print(json.dumps(child(a.scene.resolve(), a.repeat)))
+        return 0
+    a.scene = a.scene.resolve()
+    t0, load0 = time.perf_counter(), os.getloadavg()
+    result = section_stages(a)
+    record = {"section": a.section, "command": "python experiments/bench_batch.py " +
+              " ".join(argv or sys.argv[1:]), "seconds": time.perf_counter() - t0,
+              "loadavg_start": load0, "loadavg_end": os.getloadavg(), **result}
+    if a.out:
+        a.out.write_text(json.dumps(record, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
