@@ -25,7 +25,7 @@ from .problem.problem import SATURATED_ERROR, Problem, saturated_fraction, setup
 from .problem.targets import load_target
 from .results.diagnosis import Diagnosis, diagnose
 from .results.errors import image_errors
-from .results.images import fitted_images, view_image
+from .results.images import fitted_images, holdout_shots
 from .results.outliers import Outliers, find, refit
 from .solve.least_squares import Solution, solve
 from .solve.multistart import best_of_starts
@@ -116,14 +116,15 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
     solve_from = lambda x: solve(problem, solver, max_steps, start=x, progress=progress)
     solution, note = best_of_starts(problem, solve_from(start), start, solve_from)
     notes = [note] if note else []
-    images = fitted_images(problem, solution.state)
+    held = holdout_shots(problem)  # rendered with the fitted views, by one program
+    images, held_images = fitted_images(problem, solution.state, held)
     found = None
     if solution.success and outliers:
         found = find(solution, images)
         if found.excluded:
             solution = refit(solution, found, start, max_steps=max_steps, progress=progress)
             problem = solution.problem
-            images = fitted_images(problem, solution.state)
+            images, held_images = fitted_images(problem, solution.state, held)
     # (a solve that did not converge is diagnosed where it stopped; profiles there say little)
     failure = None if not solution.success else degenerate(problem, solution.state, images)
     if failure:
@@ -132,11 +133,10 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
     diagnosis = diagnose(solution, images=images, profile=profile and solution.success)
     result = Fit(problem, solution, np.asarray(start), diagnosis, images, found, notes=notes,
                  failure=failure)
-    for i, view in enumerate(scene.views):
-        if view.holdout and view.target is not None:
-            target = load_target(scene, i)
-            image, covered = view_image(scene, i, solution.state)
-            shown = target.display(float(solution.state.views[i].exposure))
-            result.holdout[i] = image_errors(image, shown, target.counted, covered)
-            result.holdout_images[i] = image
+    for i, image in held_images.items():
+        target = load_target(scene, i)
+        shown = target.display(float(solution.state.views[i].exposure))
+        covered = held[i].geometry.frags.coverage()
+        result.holdout[i] = image_errors(image, shown, target.counted, covered)
+        result.holdout_images[i] = image
     return result

@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.stats import chi2
 
-from ..solve import jacobian, profiles
+from ..solve import linearize, profiles
 from .errors import image_errors
 
 Z95 = 1.959963984540054
@@ -108,7 +108,7 @@ def row_clusters(problem) -> np.ndarray:
     return np.concatenate(out)
 
 
-def _local_stderr(problem, J, values, identified, sigma2, n_obs, dof):
+def _local_stderr(problem, J, r, values, identified, sigma2, n_obs, dof):
     """(standard errors, design effects) on the identified columns: the larger of σ²(JᵀJ)⁺
     and the cluster-robust sandwich (one cluster per triangle), and their ratio, at least 1
     (how much the pixels' correlation inflates a variance; 1 where not identified)."""
@@ -120,7 +120,6 @@ def _local_stderr(problem, J, values, identified, sigma2, n_obs, dof):
     Jk = J[:, keep] / norms                       # scaled: weak directions stay in
     bread = np.linalg.pinv(Jk.T @ Jk, rcond=1e-12) / np.outer(norms, norms)
     Jk = J[:, keep]
-    r = np.asarray(problem.residual(values))
     clusters = row_clusters(problem)
     scores = np.zeros((clusters.max() + 1, len(keep)))
     np.add.at(scores, clusters, Jk * r[:, None])
@@ -169,12 +168,12 @@ def diagnose(result, rtol: float = 1e-6, images=None, profile: bool = True) -> "
     its cost profile (calib.solve.start.profiles)."""
     problem = result.problem
     labels = problem.params.labels()
-    J = jacobian(problem, result.values)
+    r, J = linearize(problem, result.values)
     s, identified, combos, dead = identifiability(J, labels, rtol)
     n_obs, p = problem.n_values, len(result.values)
     dof = max(n_obs - p, 1)
     sigma2 = result.cost / dof
-    se, deff = _local_stderr(problem, J, result.values, identified, sigma2, n_obs, dof)
+    se, deff = _local_stderr(problem, J, r, result.values, identified, sigma2, n_obs, dof)
     lo, hi = result.values - Z95 * se, result.values + Z95 * se
     flat, profs = [], {}
     if profile:

@@ -36,7 +36,8 @@ def image_errors(fitted: np.ndarray, target: np.ndarray, counted: np.ndarray,
 
     pred8 = to_uint8(fitted) / 255.0
     diff = (pred8 - target)[counted] * 255
-    de = delta_e(pred8[counted], target[counted])
+    # (over the whole image, then cut: one compiled program for every view of this size)
+    de = delta_e(pred8.reshape(-1, 3), np.asarray(target).reshape(-1, 3))[counted.reshape(-1)]
     _, ssim_map = structural_similarity(pred8, target, channel_axis=2, data_range=1.0, full=True)
     on = counted & covered
     sat = lambda img: float(np.mean((img[on] >= 254.5 / 255) | (img[on] <= 0.5 / 255))) \

@@ -1,18 +1,27 @@
 """The images of a fitted state, computed once per fit and shared by the diagnosis, the
 outliers, the plots and the held-out views.
 
-    images = fitted_images(problem, state)       # (H, W, 3) float64 per fitted view
-    image, covered = view_image(scene, i, state) # any view of the scene (e.g. held out)
+    images = fitted_images(problem, state)            # (H, W, 3) float64 per fitted view
+    held = holdout_shots(problem)                     # the held-out views, rasterized once
+    images, held_images = fitted_images(problem, state, held)   # all of them, one program
+    image, covered = view_image(scene, i, state)      # any view of the scene
+
+Every view rendered together is one `Shot` (what an image needs: geometry, camera, state key);
+shots are stacked by key (calib.problem.batch) and rendered by one program, so the held-out
+views cost their render, not a compilation of their own. A held-out view takes the fitted
+views' key rule (calib.problem.problem.generic_flags): the same image, and the same key as
+theirs wherever its lights are alike, so that it joins their batch.
 """
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from model.lighting import lighting_key
-from model.render import image, prepare
+from model.lighting import LightingKey, lighting_key
+from model.render import ViewGeometry, image, prepare
 from model.scene import resolve_lighting
 
 from ..problem.batch import each, stack
@@ -20,16 +29,52 @@ from ..problem.residual import view_lighting
 from ..solve.programs import compiled
 
 
+class Shot(eqx.Module):
+    """One view to render: its geometry, eye and center (where the rig's lights go), key."""
+
+    geometry: ViewGeometry
+    eye: np.ndarray
+    center: np.ndarray
+    key: LightingKey = eqx.field(static=True)
+
+
 def _images(_, batches, state) -> list:
     return each(batches, lambda v: image(v.geometry, view_lighting(v, state), v.key,
                                          jnp.float64), cut=None)
 
 
-def fitted_images(problem, state) -> list[np.ndarray]:
-    """(H, W, 3) float64 unrounded image of `state` in every fitted view of `problem` (one
-    program for all views)."""
-    batches = stack(problem.views)
+def _render(shots: list, state) -> list[np.ndarray]:
+    batches = stack(shots, sizes=lambda _: 0)
     return [np.asarray(x) for x in compiled(_images, None, batches, state)(batches, state)]
+
+
+def holdout_shots(problem) -> dict:
+    """{scene index: Shot} of the scene's held-out views that have a target, rasterized."""
+    # (imported here: calib.problem.problem imports this package's programs)
+    from ..problem.problem import generic_flags
+
+    scene, base = problem.scene, problem.params.base
+    keep = generic_flags(problem.params, base)
+    out = {}
+    for i, view in enumerate(scene.views):
+        if view.holdout and view.target is not None:
+            cam = view.camera
+            lighting = resolve_lighting(base.lighting, base.rig, cam.eye, cam.center)
+            out[i] = Shot(prepare(scene, i), np.asarray(cam.eye, np.float64),
+                          np.asarray(cam.center, np.float64), lighting_key(lighting, keep))
+    return out
+
+
+def fitted_images(problem, state, held: dict | None = None):
+    """(H, W, 3) float64 unrounded image of `state` in every fitted view of `problem` (one
+    program for all views); with `held` ({index: Shot}, `holdout_shots`): (those images,
+    {index: image} of the held-out views), all from the same program."""
+    shots = [Shot(v.geometry, v.eye, v.center, v.key) for v in problem.views]
+    extra = list((held or {}).items())
+    images = _render(shots + [s for _, s in extra], state)
+    if held is None:
+        return images
+    return images[:len(shots)], {i: img for (i, _), img in zip(extra, images[len(shots):])}
 
 
 def _scene_image(key, geometry, lighting) -> jax.Array:

@@ -9,9 +9,10 @@
 - `least_squares`: `solve(problem) -> Solution`, the whole solve as one compiled program.
 """
 
-from .least_squares import RESULT_NAMES, Solution, SolveError, config, jacobian, solve, state_of
+from .least_squares import (RESULT_NAMES, Solution, SolveError, config, jacobian, linearize,
+                            solve, state_of)
 from .solvers import SOLVERS
 from .start import Profile, initial_values, profiles
 
 __all__ = ["Profile", "RESULT_NAMES", "SOLVERS", "Solution", "SolveError", "config",
-           "initial_values", "jacobian", "profiles", "solve", "state_of"]
+           "initial_values", "jacobian", "linearize", "profiles", "solve", "state_of"]

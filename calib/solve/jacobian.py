@@ -19,7 +19,7 @@ mesh as the Jacobian's n columns would make it (calib.solve.descent).
 
     colors, classes = coloring(touches(params), views, reduce)   # host, once
     f = grouped(fn, colors, structure)          # fn with a JVP that uses them (linearize, grad)
-    J = expand(fn, colors, structure, v)        # its (rows, n) Jacobian at v, by a gather
+    r, J = expand(fn, colors, structure, v)     # fn(v) and its (rows, n) Jacobian, by a gather
 """
 
 from __future__ import annotations
@@ -190,12 +190,13 @@ def grouped(fn, colors: tuple, structure):
     return f
 
 
-def expand(fn, colors: tuple, structure, v: jax.Array) -> jax.Array:
-    """(rows, n) the whole Jacobian of `fn` at v from its grouped columns: J[i, j] is J_S[i, c_j]
-    where row i's class reads value j, else 0 (a gather, rows·n work; `jax.jacfwd` through
-    `grouped` would take rows·g·n)."""
-    js = columns(fn, colors, v)[1][:, np.asarray(colors)]
+def expand(fn, colors: tuple, structure, v: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(fn(v) (rows,), J (rows, n)): the whole Jacobian of `fn` at v from its grouped columns:
+    J[i, j] is J_S[i, c_j] where row i's class reads value j, else 0 (a gather, rows·n work;
+    `jax.jacfwd` through `grouped` would take rows·g·n)."""
+    r, js = columns(fn, colors, v)
+    js = js[:, np.asarray(colors)]
     unit, P = structure()
     reads = jnp.asarray(np.asarray(P).any(axis=1), js.dtype)  # (classes, n)
-    return jnp.concatenate([(b * reads[cls][:, None, :]).reshape(-1, js.shape[1])
-                            for b, cls in unit.blocks(js)])
+    return r, jnp.concatenate([(b * reads[cls][:, None, :]).reshape(-1, js.shape[1])
+                               for b, cls in unit.blocks(js)])

@@ -84,19 +84,30 @@ def _lazy(config: Config, data, structure):
     return (lambda: structure_of(config, data)) if structure is None else (lambda: structure)
 
 
-def jacobian_rows(config: Config, values: jax.Array, data, structure=None) -> jax.Array:
-    """(rows, n) ∂rows/∂values by forward mode (n is small, rows large): from the grouped
-    columns where config.colors is set (structure as in `rows`)."""
+def linearized_rows(config: Config, values: jax.Array, data, structure=None) -> tuple:
+    """(rows (rows,), ∂rows/∂values (rows, n)) by forward mode (n is small, rows large): from
+    the grouped columns where config.colors is set (structure as in `rows`)."""
+    fn = lambda v: plain_rows(config.spec, v, data)
     if config.colors is None:
-        return jax.jacfwd(rows, argnums=1)(config, values, data)
-    return grouping.expand(lambda v: plain_rows(config.spec, v, data), config.colors,
-                           _lazy(config, data, structure), values)
+        return grouping.columns(fn, tuple(range(values.shape[0])), values)
+    return grouping.expand(fn, config.colors, _lazy(config, data, structure), values)
+
+
+def jacobian_rows(config: Config, values: jax.Array, data, structure=None) -> jax.Array:
+    """(rows, n) ∂rows/∂values (see `linearized_rows`)."""
+    return linearized_rows(config, values, data, structure)[1]
+
+
+def linearize(problem, values) -> tuple[np.ndarray, np.ndarray]:
+    """(the residual (rows,), its Jacobian (rows, n)) at physical `values`, one program."""
+    x, data = jnp.asarray(values, problem.dtype), problem.data
+    r, J = compiled(linearized_rows, config(problem), x, data)(x, data)
+    return np.asarray(r), np.asarray(J)
 
 
 def jacobian(problem, values) -> np.ndarray:
     """(rows, n) Jacobian of the residual with respect to the physical values."""
-    x, data = jnp.asarray(values, problem.dtype), problem.data
-    return np.asarray(compiled(jacobian_rows, config(problem), x, data)(x, data))
+    return linearize(problem, values)[1]
 
 
 @dataclass
