@@ -12,13 +12,18 @@ tables out). `calib.fit.fit` runs them in order; the `calib` command prints its 
 
 __version__ = "0.2.0"
 
-from .fit import Fit, fit  # noqa: E402
-from .problem import (DEFAULT_FREE, FitError, FitWarning, ParamError, ParamPath, Params,  # noqa: E402
-                      PathError, Pattern, Problem, State, all_paths, make_state, match, select,
-                      setup)
-from .problem.params import thesis_prior  # noqa: E402
-from .results import Diagnosis, diagnose  # noqa: E402
-from .solve import Solution, SolveError, initial_values, solve  # noqa: E402
+from ._lazy import lazy  # noqa: E402
+
+# imported on first use (calib._lazy): `calib --help` imports none of jax, scipy, matplotlib
+_EXPORTS = {
+    **dict.fromkeys(("Fit", "fit"), ".fit"),
+    **dict.fromkeys(("DEFAULT_FREE", "FitError", "FitWarning", "ParamError", "ParamPath",
+                     "Params", "PathError", "Pattern", "Problem", "State", "all_paths",
+                     "make_state", "match", "select", "setup"), ".problem"),
+    "thesis_prior": ".problem.params",
+    **dict.fromkeys(("Diagnosis", "diagnose"), ".results"),
+    **dict.fromkeys(("Solution", "SolveError", "initial_values", "solve"), ".solve"),
+}
 
 __all__ = [
     "DEFAULT_FREE", "Diagnosis", "Fit", "FitError", "FitWarning", "ParamError", "ParamPath",
@@ -26,3 +31,4 @@ __all__ = [
     "all_paths", "diagnose", "fit", "initial_values", "make_state", "match", "select", "setup",
     "solve", "thesis_prior",
 ]
+lazy(__name__, _EXPORTS)

@@ -11,11 +11,13 @@
 Nothing here knows how a fit is solved (calib.solve) or reported (calib.results).
 """
 
-from .params import DEFAULT_FREE, ParamError, Params, State, ViewState, all_paths, make_state, match, select
-from .paths import ParamPath, PathError, Pattern
-from .problem import FitWarning, Problem, setup
-from .targets import FitError, Target
+from .._lazy import lazy
 
 __all__ = ["DEFAULT_FREE", "FitError", "FitWarning", "ParamError", "ParamPath", "Params",
            "PathError", "Pattern", "Problem", "State", "Target", "ViewState", "all_paths",
            "make_state", "match", "select", "setup"]
+lazy(__name__, {**dict.fromkeys(("DEFAULT_FREE", "ParamError", "Params", "State", "ViewState",
+                                 "all_paths", "make_state", "match", "select"), ".params"),
+                **dict.fromkeys(("ParamPath", "PathError", "Pattern"), ".paths"),
+                **dict.fromkeys(("FitWarning", "Problem", "setup"), ".problem"),
+                **dict.fromkeys(("FitError", "Target"), ".targets")})

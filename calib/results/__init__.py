@@ -9,10 +9,11 @@
 - `plots`: target | fit | residual, and the cost per evaluation.
 """
 
-from .diagnosis import Diagnosis, diagnose
-from .errors import image_errors, summary
-from .images import fitted_images, view_image
-from .outliers import Outliers, find, refit
+from .._lazy import lazy
 
-__all__ = ["Diagnosis", "Outliers", "diagnose", "find", "fitted_images", "image_errors",
-           "refit", "summary", "view_image"]
+__all__ = ["Diagnosis", "Outliers", "diagnose", "find", "fitted_images", "holdout_shots",
+           "image_errors", "refit", "summary", "view_image"]
+lazy(__name__, {**dict.fromkeys(("Diagnosis", "diagnose"), ".diagnosis"),
+                **dict.fromkeys(("image_errors", "summary"), ".errors"),
+                **dict.fromkeys(("fitted_images", "holdout_shots", "view_image"), ".images"),
+                **dict.fromkeys(("Outliers", "find", "refit"), ".outliers")})

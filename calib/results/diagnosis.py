@@ -34,7 +34,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.stats import chi2
 
 from ..solve import linearize, profiles
 from .errors import image_errors
@@ -137,7 +136,10 @@ def _profile_check(problem, values, sigma2, deff, identified, lo, hi, labels):
     (flat labels, {label: profile}); `identified` is updated in place."""
     flat, out = [], {}
     comp = np.concatenate([[i] * g.size for i, g in enumerate(problem.params.groups)])
-    threshold = float(chi2.ppf(0.95, len(values)))  # simultaneous: every free value at once
+    from scipy.special import chdtri  # (chi2.ppf(q, p) is chdtri(p, 1 − q); scipy.stats costs
+    # a second of import)
+
+    threshold = float(chdtri(len(values), 1.0 - 0.95))  # simultaneous: every free value at once
     for prof in profiles(problem, values):
         j = np.flatnonzero(comp == prof.group)
         # the subsample's Δcost scaled to all the face's pixels, over σ² and the design effect

@@ -9,10 +9,11 @@
 - `least_squares`: `solve(problem) -> Solution`, the whole solve as one compiled program.
 """
 
-from .least_squares import (RESULT_NAMES, Solution, SolveError, config, jacobian, linearize,
-                            solve, state_of)
-from .solvers import SOLVERS
-from .start import Profile, initial_values, profiles
+from .._lazy import lazy
 
 __all__ = ["Profile", "RESULT_NAMES", "SOLVERS", "Solution", "SolveError", "config",
            "initial_values", "jacobian", "linearize", "profiles", "solve", "state_of"]
+lazy(__name__, {**dict.fromkeys(("RESULT_NAMES", "Solution", "SolveError", "config", "jacobian",
+                                 "linearize", "solve", "state_of"), ".least_squares"),
+                "SOLVERS": ".solvers",
+                **dict.fromkeys(("Profile", "initial_values", "profiles"), ".start")})

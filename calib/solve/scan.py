@@ -157,8 +157,9 @@ def _corner_colors(view: ScanView, state, dtype):
 
 
 def _reduced_terms(plan, data, v):
-    """Per scanned group, (J_iᵀW_iJ_i (k, k), J_iᵀW_i r (k,)) from the triangle statistics."""
-    batches, base = data[:2]
+    """(per scanned group (J_iᵀW_iJ_i (k, k), J_iᵀW_i r (k,)), the groups' costs (P,)) at v,
+    from the triangle statistics: one forward-mode pass over the visible vertices."""
+    batches, base, yy = data
     dtype = jnp.dtype(plan.config.spec.dtype)
     needed = sorted({j for c in plan.colors for j in c})
     seeds = jnp.eye(len(v), dtype=jnp.float64)[np.asarray(needed, int)]
@@ -176,24 +177,12 @@ def _reduced_terms(plan, data, v):
             GD = jnp.einsum("kcrs,kscb->krcb", view.G, Di)
             out.append((jnp.einsum("k,krca,krcb->ab", m, Di, GD),
                         jnp.einsum("k,krca,krc->a", m, Di, resid)))
-        return out
-
-    return _summed(each(batches, one_view, cut=None))
-
-
-def _reduced_costs(plan, data, v):
-    """(P,) Σ r² over each scanned group's rows of the sample."""
-    batches, base, yy = data
-    dtype = jnp.dtype(plan.config.spec.dtype)
-    state = Params(base, plan.config.spec.groups).state(v.astype(dtype))
-
-    def one_view(view):
-        C = _corner_colors(view, state, dtype)
         quad = jnp.einsum("krc,krs,ksc->k", C, view.G0, C) - 2 * jnp.einsum(
             "krc,kcr->k", C, view.b0)
-        return quad @ view.member
+        return out, quad @ view.member
 
-    return sum(each(batches, one_view, cut=None)) + yy
+    terms, costs = _summed(each(batches, one_view, cut=None))
+    return terms, costs + yy
 
 
 def _summed(per_view: list):
@@ -201,8 +190,8 @@ def _summed(per_view: list):
 
 
 def _pixel_terms(plan, data, v):
-    """Per scanned group, its normal equations from the per-pixel rows (any shading)."""
-    rows_data, weights = data[0], data[1]
+    """As `_reduced_terms`, from the per-pixel rows (any shading)."""
+    rows_data, weights, costs_of = data
     fn, colors, reads = _pixel_setup(plan, rows_data, len(v))
     r, js = columns(fn, colors, v)
     out = []
@@ -210,14 +199,7 @@ def _pixel_terms(plan, data, v):
         A = js[:, np.asarray(colors)[np.asarray(cols, int)]] * reads[i]    # (rows, k)
         Aw = A * weights[i][:, None]
         out.append((Aw.T @ A, Aw.T @ r))
-    return out
-
-
-def _pixel_costs(plan, data, v):
-    rows_data, _, costs_of = data
-    fn, _, _ = _pixel_setup(plan, rows_data, len(v))
-    r = fn(v)
-    return costs_of @ (r * r)
+    return out, costs_of @ (r * r)
 
 
 def _pixel_setup(plan, rows_data, n):
@@ -238,21 +220,24 @@ def scan_program(plan: ScanPlan, grid, values, data, steps, from_small):
     """(costs (G, P), values (G, n)) over `grid` (G,): see the module. data: (batches of
     ScanView, base State, Σ w|y|² (P,)) reduced, or (the sample's per-pixel data, weights
     (P, rows) of the rows each group's colors are fitted to, costs_of (P, rows) the rows each
-    group's cost sums); steps: Gauss–Newton steps (int32 scalar); from_small: bool scalar."""
-    terms, costs = (_reduced_terms, _reduced_costs) if plan.reduced else \
-        (_pixel_terms, _pixel_costs)
+    group's cost sums); steps: Gauss–Newton steps (int32 scalar); from_small: bool scalar.
+    The loop runs steps + 1 passes and keeps the last one's cost, not its step: the lighting
+    is traced once, for the pass that gives both."""
+    terms = _reduced_terms if plan.reduced else _pixel_terms
     fitted = _fitted(plan, data)
 
-    def step(_, v):
-        for i, ((H, q), cols, blocks) in enumerate(zip(terms(plan, data, v), plan.colors,
-                                                       plan.blocks)):
+    def step(k, carry):
+        v, _ = carry
+        normal, cost = terms(plan, data, v)
+        new = v
+        for i, ((H, q), cols, blocks) in enumerate(zip(normal, plan.colors, plan.blocks)):
             if not cols:
                 continue
             c = np.asarray(cols, int)
-            x = bounded_lstsq(H, H @ v[c] - q, blocks)
+            x = bounded_lstsq(H, H @ new[c] - q, blocks)
             # nothing to fit the colors to: they keep their values
-            v = v.at[c].set(jnp.where(fitted[i], x, values[c]))
-        return v
+            new = new.at[c].set(jnp.where(fitted[i], x, values[c]))
+        return jnp.where(k < steps, new, v), cost
 
     def one(s):
         v = values
@@ -261,8 +246,9 @@ def scan_program(plan: ScanPlan, grid, values, data, steps, from_small):
         if plan.all_colors:
             small = v.at[np.asarray(plan.all_colors, int)].set(1e-3)  # nothing clamps there
             v = jnp.where(from_small, small, v)
-        v = jax.lax.fori_loop(0, steps, step, v)
-        return costs(plan, data, v), v
+        v, cost = jax.lax.fori_loop(0, steps + 1, step,
+                                    (v, jnp.zeros(len(plan.colors), jnp.float64)))
+        return cost, v
 
     return jax.vmap(one)(grid)
 
