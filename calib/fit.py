@@ -25,9 +25,10 @@ from .problem.problem import SATURATED_ERROR, Problem, saturated_fraction, setup
 from .problem.targets import load_target
 from .results.diagnosis import Diagnosis, diagnose
 from .results.errors import image_errors
+from .results.images import compile_ahead as images_ahead
 from .results.images import fitted_images, holdout_shots
 from .results.outliers import Outliers, find, refit
-from .solve.least_squares import Solution, solve
+from .solve.least_squares import Solution, compile_ahead, solve
 from .solve.multistart import best_of_starts
 from .solve.start import initial_values
 
@@ -111,12 +112,15 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
     problem = setup(scene, list(free), list(tie), targets=targets, masks=masks, loss=loss,
                     reduce=False if full else None, dtype=dtype, prior=prior,
                     prior_weight=prior_weight)
+    held = holdout_shots(problem)  # rendered with the fitted views, by one program
+    # the later stages' programs compile on a background thread while the start scan runs
+    compile_ahead(problem, solver, max_steps, progress=progress)
+    images_ahead(problem, held)
     if isinstance(start, bool):
         start = initial_values(problem) if start else problem.params.start_values()
     solve_from = lambda x: solve(problem, solver, max_steps, start=x, progress=progress)
     solution, note = best_of_starts(problem, solve_from(start), start, solve_from)
     notes = [note] if note else []
-    held = holdout_shots(problem)  # rendered with the fitted views, by one program
     images, held_images = fitted_images(problem, solution.state, held)
     found = None
     if solution.success and outliers:

@@ -13,13 +13,19 @@ import numpy as np
 from model.render import to_uint8
 
 from ..problem.color import delta_e_2000_srgb
-from ..solve.programs import compiled
+from ..solve.programs import ahead, compiled
 
 KEYS = ("rmse_255", "delta_e_mean", "delta_e_p95", "ssim", "saturated_target", "saturated_fit")
 
 
 def _delta_e(_, pred, target) -> jax.Array:
     return delta_e_2000_srgb(pred, target)
+
+
+def compile_ahead(height: int, width: int) -> None:
+    """Start compiling `image_errors`' program for (height, width) images in the background."""
+    pixels = jax.ShapeDtypeStruct((height * width, 3), np.float64)
+    ahead(_delta_e, None, pixels, pixels)
 
 
 def delta_e(pred: np.ndarray, target: np.ndarray) -> np.ndarray:

@@ -4,6 +4,7 @@ outliers, the plots and the held-out views.
     images = fitted_images(problem, state)            # (H, W, 3) float64 per fitted view
     held = holdout_shots(problem)                     # the held-out views, rasterized once
     images, held_images = fitted_images(problem, state, held)   # all of them, one program
+    compile_ahead(problem, held)                      # its program, on a background thread
     image, covered = view_image(scene, i, state)      # any view of the scene
 
 Every view rendered together is one `Shot` (what an image needs: geometry, camera, state key);
@@ -26,7 +27,7 @@ from model.scene import resolve_lighting
 
 from ..problem.batch import each, stack
 from ..problem.residual import view_lighting
-from ..solve.programs import compiled
+from ..solve.programs import ahead, compiled
 
 
 class Shot(eqx.Module):
@@ -43,9 +44,24 @@ def _images(_, batches, state) -> list:
                                          jnp.float64), cut=None)
 
 
+def _shots(problem, held: dict | None) -> list:
+    return [Shot(v.geometry, v.eye, v.center, v.key) for v in problem.views] + \
+        list((held or {}).values())
+
+
 def _render(shots: list, state) -> list[np.ndarray]:
     batches = stack(shots, sizes=lambda _: 0)
     return [np.asarray(x) for x in compiled(_images, None, batches, state)(batches, state)]
+
+
+def compile_ahead(problem, held: dict | None = None) -> None:
+    """Start compiling `fitted_images(problem, ·, held)`'s program and the image errors' on a
+    background thread (calib.solve.programs.ahead)."""
+    from .errors import compile_ahead as errors_ahead
+
+    batches = stack(_shots(problem, held), sizes=lambda _: 0)
+    ahead(_images, None, batches, problem.params.base)
+    errors_ahead(problem.scene.height, problem.scene.width)
 
 
 def holdout_shots(problem) -> dict:
@@ -69,12 +85,11 @@ def fitted_images(problem, state, held: dict | None = None):
     """(H, W, 3) float64 unrounded image of `state` in every fitted view of `problem` (one
     program for all views); with `held` ({index: Shot}, `holdout_shots`): (those images,
     {index: image} of the held-out views), all from the same program."""
-    shots = [Shot(v.geometry, v.eye, v.center, v.key) for v in problem.views]
-    extra = list((held or {}).items())
-    images = _render(shots + [s for _, s in extra], state)
+    images = _render(_shots(problem, held), state)
     if held is None:
         return images
-    return images[:len(shots)], {i: img for (i, _), img in zip(extra, images[len(shots):])}
+    n = len(problem.views)
+    return images[:n], dict(zip(held, images[n:]))
 
 
 def _scene_image(key, geometry, lighting) -> jax.Array:

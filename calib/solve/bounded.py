@@ -7,7 +7,8 @@ H = AᵀA (k × k, positive semidefinite) and g = Aᵀb are the normal equations
 The unknowns fall into independent `blocks` (static index tuples: H has no entry between two
 blocks, e.g. a material's red, green and blue colors, which share no residual row). Per block
 of b unknowns, every one of its 3^b active sets (each unknown free, at 0 or at 1) is solved at
-once: the unknowns at a bound are fixed there, the free ones solve H_FF x_F = g_F − H_FA x_A.
+once: the unknowns at a bound are fixed there, the free ones solve H_FF x_F = g_F − H_FA x_A
+(by LU, with a ridge of 1e-12 of H's scale: an unknown with no effect is solved as 0).
 The minimizer of a convex quadratic over a box solves the system of its own active set, so
 the feasible candidate of least cost is the minimizer (Lawson & Hanson's BVLS finds the same
 point by pivoting, one active set after another; here there is no loop, no data-dependent
@@ -45,11 +46,16 @@ def _enumerate(H: jax.Array, g: jax.Array, lo: float, hi: float) -> jax.Array:
     free = pat == 0
     fixed = jnp.where(pat == 1, lo, jnp.where(pat == 2, hi, 0.0)).astype(H.dtype)
 
+    # a ridge of 1e-12 of H's scale on the free unknowns: an unknown with no effect (a zero
+    # column) is solved as 0, as a pseudo-inverse would, and the others move by ~1e-12
+    ridge = 1e-12 * jnp.maximum(jnp.trace(H) / b, 1e-300)
+
     def candidate(free, fixed):
         both = free[:, None] & free[None, :]
-        M = jnp.where(both, H, jnp.eye(b, dtype=H.dtype))
+        eye = jnp.eye(b, dtype=H.dtype)
+        M = jnp.where(both, H, eye) + ridge * eye * free[:, None]
         rhs = jnp.where(free, g - H @ fixed, fixed)
-        x = jnp.where(free, jnp.linalg.pinv(M, rtol=1e-12) @ rhs, fixed)
+        x = jnp.where(free, jnp.linalg.solve(M, rhs), fixed)
         span = hi - lo
         ok = jnp.all((x >= lo - 1e-9 * span) & (x <= hi + 1e-9 * span))
         x = jnp.clip(x, lo, hi)
@@ -78,10 +84,15 @@ def bounded_lstsq(H: jax.Array, g: jax.Array, blocks: tuple, x0: jax.Array | Non
     coordinate sweeps of a block larger than MAX_BLOCK start (default: lo)."""
     H, g = jnp.asarray(H, jnp.float64), jnp.asarray(g, jnp.float64)
     x = jnp.full(g.shape, lo, jnp.float64) if x0 is None else jnp.asarray(x0, jnp.float64)
+    by_size: dict = {}
     for block in blocks:
-        idx = np.asarray(block, int)
-        Hb, gb = H[np.ix_(idx, idx)], g[idx]
-        xb = _enumerate(Hb, gb, lo, hi) if len(idx) <= MAX_BLOCK else \
-            _sweeps(Hb, gb, lo, hi, x[idx])
+        by_size.setdefault(len(block), []).append(block)
+    for size, same in by_size.items():  # blocks of one size: one batched solve
+        idx = np.asarray(same, int)                                   # (blocks, size)
+        Hb, gb = H[idx[:, :, None], idx[:, None, :]], g[idx]
+        if size <= MAX_BLOCK:
+            xb = jax.vmap(lambda h, q: _enumerate(h, q, lo, hi))(Hb, gb)
+        else:
+            xb = jax.vmap(lambda h, q, z: _sweeps(h, q, lo, hi, z))(Hb, gb, x[idx])
         x = x.at[idx].set(xb)
     return x

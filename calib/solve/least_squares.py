@@ -26,7 +26,7 @@ from ..problem.residual import Spec
 from ..problem.residual import rows as plain_rows
 from . import jacobian as grouping
 from .descent import GroupedDampedNewton
-from .programs import compiled
+from .programs import ahead, compiled
 from .solvers import SOLVERS, method
 
 
@@ -265,6 +265,25 @@ def _bounded(problem, start, max_steps, rtol, progress) -> Solution:
                     [f"l-bfgs-b (bounds as they are): {status} after {int(res.nit)} steps"])
 
 
+def _static(problem, solver, max_steps, rtol, atol, progress) -> tuple:
+    """The static argument of `fit_program` for a solve of `problem`."""
+    return (config(problem), solver, max_steps, rtol, atol, progress is not None)
+
+
+def compile_ahead(problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
+                  atol: float = 1e-8, progress=None) -> None:
+    """Start compiling the programs `solve` and then `linearize` (the diagnosis') will run
+    (calib.solve.programs.ahead), e.g. while the start is being found; nothing for a solver
+    or option `solve` refuses."""
+    if solver not in SOLVERS or isinstance(max_steps, bool) or not isinstance(max_steps, int) \
+            or max_steps < 1:
+        return
+    u0 = jnp.zeros(problem.params.size, problem.dtype)
+    ahead(fit_program, _static(problem, solver, max_steps, rtol, atol, progress), u0,
+          problem.data, jnp.asarray(0, jnp.int32), persist=progress is None)
+    ahead(linearized_rows, config(problem), u0, problem.data)  # the diagnosis' `linearize`
+
+
 def _solve(problem, solver, max_steps, rtol, atol, start, progress) -> Solution:
     """One compiled solve with `solver` (see `solve`)."""
     if solver not in SOLVERS:
@@ -278,7 +297,7 @@ def _solve(problem, solver, max_steps, rtol, atol, start, progress) -> Solution:
                          f"{start.shape} {'with non-finite values' if start.size else ''}")
     u0 = jnp.asarray(params.u_of(start), dtype)
     data = problem.data
-    static = (config(problem), solver, max_steps, rtol, atol, progress is not None)
+    static = _static(problem, solver, max_steps, rtol, atol, progress)
     history = []
     with _LOCK:
         token = next(_TOKENS)

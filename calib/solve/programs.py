@@ -26,7 +26,9 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
+import threading
 from collections import OrderedDict
+from concurrent.futures import ThreadPoolExecutor
 from functools import cache
 from importlib import metadata
 from pathlib import Path
@@ -36,6 +38,9 @@ import numpy as np
 
 MAX_PROGRAMS = 128
 _MEMORY: OrderedDict = OrderedDict()
+_PENDING: dict = {}          # key -> Future of a program being compiled ahead (`ahead`)
+_LOCK = threading.Lock()
+_POOL: list = []             # the one background compiler thread, started on first use
 LIBRARIES = ("jax", "jaxlib", "equinox", "lineax", "optimistix", "numpy")
 
 
@@ -76,31 +81,66 @@ def _signature(leaves) -> tuple:
     return tuple((np.shape(x), _dtype(x).name) for x in leaves)
 
 
+def _key(fn, static, tree, leaves) -> tuple:
+    return (fn.__module__, fn.__qualname__, static, tree, _signature(leaves))
+
+
+def _build(fn, static, tree, leaves, key, persist: bool):
+    """Trace, lower and compile fn(static, *args) for `leaves` (arrays or their shapes)."""
+    flat = lambda *xs: fn(static, *jax.tree_util.tree_unflatten(tree, xs))
+    kept = folder() if persist else None
+    if kept is None:
+        program = jax.jit(flat)
+    else:
+        program = jax.jit(_exported(flat, kept, key, leaves).call)
+    return program.lower(*leaves).compile()
+
+
 def compiled(fn, static, *args, persist: bool = True):
     """fn(static, *args) compiled for args of this tree, shapes and dtypes; returns a callable
     taking the same args. `static` must be hashable and have an exact repr (tuples, numbers,
     strings, frozen dataclasses of those); fn's outputs a tuple or dict of arrays. persist:
-    False for a program that cannot be serialized (one holding a host callback)."""
+    False for a program that cannot be serialized (one holding a host callback). A program
+    being compiled `ahead` is waited for."""
     leaves, tree = jax.tree_util.tree_flatten(args)
-    key = (fn.__module__, fn.__qualname__, static, tree, _signature(leaves))
-    if key in _MEMORY:
-        _MEMORY.move_to_end(key)
-    else:
-        flat = lambda *xs: fn(static, *jax.tree_util.tree_unflatten(tree, xs))
-        kept = folder() if persist else None
-        if kept is None:
-            program = jax.jit(flat)
-        else:
-            program = jax.jit(_exported(flat, kept, key, leaves).call)
-        _MEMORY[key] = program.lower(*leaves).compile()
-        while len(_MEMORY) > MAX_PROGRAMS:
-            _MEMORY.popitem(last=False)
-    exe = _MEMORY[key]
+    key = _key(fn, static, tree, leaves)
+    with _LOCK:
+        exe = _MEMORY.get(key)
+        pending = _PENDING.pop(key, None) if exe is None else None
+        if exe is not None:
+            _MEMORY.move_to_end(key)
+    if exe is None:
+        try:
+            exe = pending.result() if pending is not None else None
+        except Exception:  # noqa: BLE001  (compiled again here, where its error belongs)
+            exe = None
+        if exe is None:
+            exe = _build(fn, static, tree, leaves, key, persist)
+        with _LOCK:
+            _MEMORY[key] = exe
+            while len(_MEMORY) > MAX_PROGRAMS:
+                _MEMORY.popitem(last=False)
 
     def run(*args):
         return exe(*jax.tree_util.tree_leaves(args))
 
     return run
+
+
+def ahead(fn, static, *args, persist: bool = True) -> None:
+    """Start compiling fn(static, *args) on a background thread, for a later `compiled` call
+    with the same key (which waits for it): a fit's later programs compile while its first
+    ones compile and run (XLA compiles without holding the interpreter). Only the args'
+    shapes and dtypes are read."""
+    leaves, tree = jax.tree_util.tree_flatten(args)
+    key = _key(fn, static, tree, leaves)
+    specs = list(jax.eval_shape(lambda *xs: xs, *leaves))  # (weak types kept)
+    with _LOCK:
+        if key in _MEMORY or key in _PENDING:
+            return
+        if not _POOL:
+            _POOL.append(ThreadPoolExecutor(1, thread_name_prefix="calib-compile"))
+        _PENDING[key] = _POOL[0].submit(_build, fn, static, tree, specs, key, persist)
 
 
 MAGIC = b"calib-program-1\n"
@@ -154,7 +194,11 @@ def _exported(flat, folder: Path, key: tuple, leaves):
 
 def forget() -> None:
     """Drop the programs this process holds (a later call loads or compiles them again)."""
-    _MEMORY.clear()
+    with _LOCK:
+        for pending in _PENDING.values():
+            pending.cancel()
+        _PENDING.clear()
+        _MEMORY.clear()
 
 
 def count(fn) -> int:
