@@ -8,7 +8,7 @@ The unknowns fall into independent `blocks` (static index tuples: H has no entry
 blocks, e.g. a material's red, green and blue colors, which share no residual row). Per block
 of b unknowns, every one of its 3^b active sets (each unknown free, at 0 or at 1) is solved at
 once: the unknowns at a bound are fixed there, the free ones solve H_FF x_F = g_F − H_FA x_A
-(by LU, with a ridge of 1e-12 of H's scale: an unknown with no effect is solved as 0).
+(by LU, with a ridge of 1e-14 of H's scale: an unknown with no effect is solved as 0).
 The minimizer of a convex quadratic over a box solves the system of its own active set, so
 the feasible candidate of least cost is the minimizer (Lawson & Hanson's BVLS finds the same
 point by pivoting, one active set after another; here there is no loop, no data-dependent
@@ -46,9 +46,9 @@ def _enumerate(H: jax.Array, g: jax.Array, lo: float, hi: float) -> jax.Array:
     free = pat == 0
     fixed = jnp.where(pat == 1, lo, jnp.where(pat == 2, hi, 0.0)).astype(H.dtype)
 
-    # a ridge of 1e-12 of H's scale on the free unknowns: an unknown with no effect (a zero
-    # column) is solved as 0, as a pseudo-inverse would, and the others move by ~1e-12
-    ridge = 1e-12 * jnp.maximum(jnp.trace(H) / b, 1e-300)
+    # a ridge of 1e-14 of H's scale on the free unknowns: an unknown with no effect (a zero
+    # column) is solved as 0, as a pseudo-inverse would, and the others move by ~1e-14/λ_min
+    ridge = 1e-14 * jnp.maximum(jnp.trace(H) / b, 1e-300)
 
     def candidate(free, fixed):
         both = free[:, None] & free[None, :]
