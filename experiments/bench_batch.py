@@ -28,9 +28,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -202,9 +204,61 @@ def section_stages(a) -> dict:
             "results": results, "values": diffs, "table": table(results)}
 
 
+# --------------------------------------------------------------------------- imports
+def _import_times(stderr: str) -> tuple[float, list]:
+    """(seconds, [(seconds, module)] of the top-level imports, largest first) from the
+    `python -X importtime` log in `stderr` (a top-level entry's time includes its imports)."""
+    top = []
+    for line in stderr.splitlines():
+        m = re.match(r"import time:\s+\d+ \|\s+(\d+) \| ( *)(\S+)", line)
+        if m and not m.group(2):
+            top.append((int(m.group(1)) / 1e6, m.group(3)))
+    top.sort(reverse=True)
+    return sum(t for t, _ in top), top
+
+
+def commands(scene: Path, tmp: Path) -> dict:
+    """The command lines whose imports are measured (arguments after `calib`)."""
+    return {"--help": ["--help"], "render": ["render", str(scene), "-o", str(tmp / "r.png")],
+            "export": ["export", str(scene), "--format", "md", "-o", str(tmp / "t.md"), "--force"],
+            "fit": ["fit", str(scene), "-o", str(tmp / "fitted.toml"), "--quiet"]}
+
+
+def section_imports(a) -> dict:
+    """Per command, the seconds its process spends importing (python -X importtime, every
+    import of the run, lazy ones included) and the largest top-level modules; and the wall
+    time of `calib --help` (median of 5 whole processes). Each tree in a fresh process."""
+    trees = {"after": ROOT, **({"before": a.before} if a.before else {})}
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        for name, tree in trees.items():
+            env = dict(os.environ, PYTHONPATH=str(tree), CALIB_CACHE=str(tmp / f"cache-{name}"))
+            res = {}
+            for cmd, args in commands(a.scene, tmp).items():
+                proc = subprocess.run([sys.executable, "-X", "importtime", "-m", "calib.cli",
+                                       *args], env=env, cwd=tree, capture_output=True,
+                                      text=True, check=False)
+                total, top = _import_times(proc.stderr)
+                res[cmd] = {"rc": proc.returncode, "import_s": total,
+                            "largest": [[m, round(t, 3)] for t, m in top[:6]]}
+            walls = []
+            for _ in range(5):
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "calib.cli", "--help"], env=env, cwd=tree,
+                               capture_output=True, check=False)
+                walls.append(time.perf_counter() - t0)
+            res["help_wall_s"] = statistics.median(walls)
+            out[name] = res
+            print(f"imports ({name}): --help {res['help_wall_s']:.3f} s wall; " + ", ".join(
+                f"{c} {res[c]['import_s']:.2f} s" for c in commands(a.scene, tmp)), flush=True)
+    return {"scene": str(a.scene), "results": out}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--section", choices=("stages",), default="stages")
+    ap.add_argument("--section", choices=("stages", "imports"), nargs="+",
+                    default=["stages", "imports"])
     ap.add_argument("--scene", type=Path, default=SCENE)
     ap.add_argument("--before", type=Path, help="another checkout to time side by side")
     ap.add_argument("--repeat", type=int, default=3, help="warm fits (median)")
@@ -215,11 +269,13 @@ def main(argv=None) -> int:
         print(json.dumps(child(a.scene.resolve(), a.repeat)))
         return 0
     a.scene = a.scene.resolve()
-    t0, load0 = time.perf_counter(), os.getloadavg()
-    result = section_stages(a)
-    record = {"section": a.section, "command": "python experiments/bench_batch.py " +
-              " ".join(argv or sys.argv[1:]), "seconds": time.perf_counter() - t0,
-              "loadavg_start": load0, "loadavg_end": os.getloadavg(), **result}
+    record = {"command": "python experiments/bench_batch.py " + " ".join(argv or sys.argv[1:]),
+              "machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
+    for section in a.section:
+        t0, load0 = time.perf_counter(), os.getloadavg()
+        result = globals()["section_" + section](a)
+        record[section] = {"seconds": time.perf_counter() - t0, "loadavg_start": load0,
+                           "loadavg_end": os.getloadavg(), **result}
     if a.out:
         a.out.write_text(json.dumps(record, indent=1) + "\n")
     return 0
