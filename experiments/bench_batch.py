@@ -15,11 +15,12 @@ the functions `calib.fit` calls for it, wrapped where `calib.fit` names them:
     solve                    calib.solve.solve (every start of the multi-start)
     fitted images + outliers fitted_images, outliers.find and refit (its solve included), degenerate
     diagnosis                calib.results.diagnose (with the shininess profiles)
-    held-out views           the held-out views' images and errors
+    held-out views           the held-out views' images (rasterized, rendered) and errors
     total                    load + the whole calib.fit
 
 and is split into *compile* (tracing, lowering and XLA compilation, the union of the spans
-JAX reports for them) and *run* (the rest). The trees' fitted values and the largest
+JAX reports for them, on any thread: a program compiled ahead on the background thread counts
+in the stage that runs meanwhile) and *run* (the rest). The trees' fitted values and the largest
 difference between them are reported too. Figures go to --out (JSON) and stdout as a table.
 """
 
@@ -44,7 +45,8 @@ STAGES = ("load + setup", "start scan", "solve", "fitted images + outliers", "di
 HOOKS = {"setup": "load + setup", "initial_values": "start scan", "solve": "solve",
          "fitted_images": "fitted images + outliers", "find": "fitted images + outliers",
          "refit": "fitted images + outliers", "degenerate": "fitted images + outliers",
-         "diagnose": "diagnosis", "view_image": "held-out views",
+         "diagnose": "diagnosis", "view_image": "held-out views", "holdout_shots": "held-out views",
+         "compile_ahead": "load + setup", "images_ahead": "load + setup",
          "load_target": "held-out views", "image_errors": "held-out views"}
 COMPILE_EVENTS = ("/jax/core/compile/jaxpr_trace_duration",
                   "/jax/core/compile/jaxpr_to_mlir_module_duration",
@@ -252,7 +254,22 @@ def section_imports(a) -> dict:
             out[name] = res
             print(f"imports ({name}): --help {res['help_wall_s']:.3f} s wall; " + ", ".join(
                 f"{c} {res[c]['import_s']:.2f} s" for c in commands(a.scene, tmp)), flush=True)
-    return {"scene": str(a.scene), "results": out}
+    table = imports_table(out)
+    print(table)
+    return {"scene": str(a.scene), "results": out, "table": table}
+
+
+def imports_table(out: dict) -> str:
+    """Markdown: per command and tree, its import seconds and largest top-level modules."""
+    lines = ["| command | " + " | ".join(f"{t} import (s)" for t in out) +
+             " | largest imports (" + list(out)[0] + ") |", "|---|" + "---:|" * len(out) + "---|"]
+    for cmd in ("--help", "render", "export", "fit"):
+        big = ", ".join(f"{m} {t:.2f}" for m, t in out[list(out)[0]][cmd]["largest"][:4])
+        lines.append(f"| `calib {cmd}` | " + " | ".join(f"{out[t][cmd]['import_s']:.2f}"
+                                                        for t in out) + f" | {big} |")
+    lines.append("| `calib --help`, whole process (median of 5) | " + " | ".join(
+        f"{out[t]['help_wall_s']:.3f}" for t in out) + " | |")
+    return "\n".join(lines)
 
 
 def main(argv=None) -> int:

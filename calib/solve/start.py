@@ -17,7 +17,8 @@ curvature says (calib.results.diagnosis).
 The scan uses per-pixel rows of a subsample of the counted pixels and leaves out target
 channels that are saturated (0 or 255): there the model clamps. Each triangle has one
 material, so each material's rows are its own: the shininess of every material (or tie
-group) is scanned independently in one pass.
+group) is scanned independently in one pass. Here the subsample is drawn and the profiles
+read off; the whole grid is one compiled call (calib.solve.scan).
 """
 
 from __future__ import annotations
@@ -25,7 +26,6 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import equinox as eqx
-import jax
 import numpy as np
 
 from ..problem.targets import to_display
