@@ -23,9 +23,9 @@ barycentrics, every sum over a triangle's pixels is one over its statistics, per
     J_iᵀW_iJ_i = Σ_t,c D_tcᵀ G_tc D_tc,   J_iᵀW_i r = Σ_t,c D_tcᵀ (G_tc C_tc − b_tc)
     cost_i = Σ_t,c C_tcᵀ G⁰_t C_tc − 2 C_tcᵀ b⁰_tc + Σ_p w_p |y_p|²  (G⁰, b⁰: every channel)
 
-with D = ∂C/∂v_c by forward mode at the visible vertices: the same numbers as the rows'
-(calib.problem.residual's reduction, with a channel mask), at the cost of the mesh instead of
-the pixels. Per-fragment lighting ("phong") has no such statistics and keeps the rows.
+with D = ∂C/∂v_c by forward mode at the visible vertices (columns of different materials share
+a tangent: a vertex reads its own material's): the same numbers as the rows' (calib.problem.
+residual's reduction, with a channel mask), at the cost of the mesh instead of the pixels. Per-fragment lighting ("phong") has no such statistics and keeps the rows.
 
     costs, values = run_scan(problem, plan, grid, values, steps, from_small)
 """
@@ -162,13 +162,22 @@ def _reduced_terms(plan, data, v):
     batches, base, yy = data
     dtype = jnp.dtype(plan.config.spec.dtype)
     needed = sorted({j for c in plan.colors for j in c})
-    seeds = jnp.eye(len(v), dtype=jnp.float64)[np.asarray(needed, int)]
+    touch = [plan.config.touch[j] for j in needed]
+    shared = _tangents(touch)
+    seeds = np.zeros((max(shared, default=-1) + 1, len(v)))
+    seeds[shared, needed] = 1.0
     at = {j: k for k, j in enumerate(needed)}
     params = Params(base, plan.config.spec.groups)
 
     def one_view(view):
         color = lambda u: _corner_colors(view, params.state(u.astype(dtype)), dtype)
-        C, D = jax.vmap(lambda s: jax.jvp(color, (v,), (s,)), out_axes=(None, -1))(seeds)
+        C, Ds = jax.vmap(lambda s: jax.jvp(color, (v,), (s,)), out_axes=(None, -1))(
+            jnp.asarray(seeds))
+        # a corner reads the columns of its triangle's material only
+        names = view.geometry.material_names
+        reads = np.array([[t is None or n in t for t in touch] for n in names], np.float64)
+        material = jnp.asarray(view.geometry.material)[jnp.asarray(view.corner)[:, 0]]
+        D = Ds[..., np.asarray(shared, int)] * jnp.asarray(reads)[material][:, None, None, :]
         resid = jnp.einsum("kcrs,ksc->krc", view.G, C) - jnp.swapaxes(view.b, 1, 2)
         out = []
         for i, cols in enumerate(plan.colors):
@@ -183,6 +192,18 @@ def _reduced_terms(plan, data, v):
 
     terms, costs = _summed(each(batches, one_view, cut=None))
     return terms, costs + yy
+
+
+def _tangents(touch: list) -> list:
+    """Per column (its materials, None: all), a tangent it shares with columns of other
+    materials only (greedy): a vertex is lit with its own material's values, so one tangent
+    carries each material's own column (45 colors of five materials: 9 tangents)."""
+    meet = lambda a, b: a is None or b is None or bool(set(a) & set(b))
+    out: list = []
+    for j, t in enumerate(touch):
+        taken = {out[k] for k in range(j) if meet(touch[k], t)}
+        out.append(next(c for c in range(len(touch)) if c not in taken))
+    return out
 
 
 def _summed(per_view: list):
