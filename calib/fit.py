@@ -28,7 +28,7 @@ from .results.errors import image_errors
 from .results.images import compile_ahead as images_ahead
 from .results.images import fitted_images, holdout_shots
 from .results.outliers import Outliers, find, refit
-from .solve.least_squares import Solution, compile_ahead, solve
+from .solve.least_squares import Solution, compile_ahead, linearize_ahead, solve
 from .solve.multistart import best_of_starts
 from .solve.start import initial_values
 
@@ -116,6 +116,7 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
     # the later stages' programs compile on a background thread while the start scan runs
     compile_ahead(problem, solver, max_steps, progress=progress)
     images_ahead(problem, held)
+    linearize_ahead(problem)
     if isinstance(start, bool):
         start = initial_values(problem) if start else problem.params.start_values()
     solve_from = lambda x: solve(problem, solver, max_steps, start=x, progress=progress)

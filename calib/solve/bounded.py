@@ -8,7 +8,7 @@ The unknowns fall into independent `blocks` (static index tuples: H has no entry
 blocks, e.g. a material's red, green and blue colors, which share no residual row). Per block
 of b unknowns, every one of its 3^b active sets (each unknown free, at 0 or at 1) is solved at
 once: the unknowns at a bound are fixed there, the free ones solve H_FF x_F = g_F − H_FA x_A
-(by LU, with a ridge of 1e-14 of H's scale: an unknown with no effect is solved as 0).
+(by Cholesky, with a ridge of 1e-14 of H's scale: an unknown with no effect is solved as 0).
 The minimizer of a convex quadratic over a box solves the system of its own active set, so
 the feasible candidate of least cost is the minimizer (Lawson & Hanson's BVLS finds the same
 point by pivoting, one active set after another; here there is no loop, no data-dependent
@@ -35,6 +35,26 @@ def _patterns(b: int) -> np.ndarray:
     return np.array(list(itertools.product((0, 1, 2), repeat=b)), np.int32).reshape(-1, b)
 
 
+def _spd_solve(M: jax.Array, rhs: jax.Array) -> jax.Array:
+    """M⁻¹ rhs for a small symmetric positive definite M (b, b), by a Cholesky factorization
+    unrolled over the static b (a few scalar operations: no LAPACK call to batch)."""
+    b = M.shape[0]
+    L = [[None] * b for _ in range(b)]
+    for i in range(b):
+        for j in range(i + 1):
+            acc = M[i, j] - sum((L[i][k] * L[j][k] for k in range(j)), jnp.zeros((), M.dtype))
+            L[i][j] = jnp.sqrt(acc) if i == j else acc / L[j][j]
+    y = []
+    for i in range(b):  # L y = rhs
+        y.append((rhs[i] - sum((L[i][k] * y[k] for k in range(i)), jnp.zeros((), M.dtype)))
+                 / L[i][i])
+    x = [None] * b
+    for i in reversed(range(b)):  # Lᵀ x = y
+        x[i] = (y[i] - sum((L[k][i] * x[k] for k in range(i + 1, b)), jnp.zeros((), M.dtype))) \
+            / L[i][i]
+    return jnp.stack(x)
+
+
 def _cost(H, g, x):
     return 0.5 * x @ H @ x - g @ x
 
@@ -55,7 +75,7 @@ def _enumerate(H: jax.Array, g: jax.Array, lo: float, hi: float) -> jax.Array:
         eye = jnp.eye(b, dtype=H.dtype)
         M = jnp.where(both, H, eye) + ridge * eye * free[:, None]
         rhs = jnp.where(free, g - H @ fixed, fixed)
-        x = jnp.where(free, jnp.linalg.solve(M, rhs), fixed)
+        x = jnp.where(free, _spd_solve(M, rhs), fixed)
         span = hi - lo
         ok = jnp.all((x >= lo - 1e-9 * span) & (x <= hi + 1e-9 * span))
         x = jnp.clip(x, lo, hi)

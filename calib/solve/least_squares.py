@@ -98,6 +98,12 @@ def jacobian_rows(config: Config, values: jax.Array, data, structure=None) -> ja
     return linearized_rows(config, values, data, structure)[1]
 
 
+def linearize_ahead(problem) -> None:
+    """Start compiling `linearize`'s program for `problem` (calib.solve.programs.ahead)."""
+    ahead(linearized_rows, config(problem), jnp.zeros(problem.params.size, problem.dtype),
+          problem.data)
+
+
 def linearize(problem, values) -> tuple[np.ndarray, np.ndarray]:
     """(the residual (rows,), its Jacobian (rows, n)) at physical `values`, one program."""
     x, data = jnp.asarray(values, problem.dtype), problem.data
@@ -272,16 +278,14 @@ def _static(problem, solver, max_steps, rtol, atol, progress) -> tuple:
 
 def compile_ahead(problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
                   atol: float = 1e-8, progress=None) -> None:
-    """Start compiling the programs `solve` and then `linearize` (the diagnosis') will run
-    (calib.solve.programs.ahead), e.g. while the start is being found; nothing for a solver
-    or option `solve` refuses."""
+    """Start compiling the program `solve` will run (calib.solve.programs.ahead), e.g. while
+    the start is being found; nothing for a solver or option `solve` refuses."""
     if solver not in SOLVERS or isinstance(max_steps, bool) or not isinstance(max_steps, int) \
             or max_steps < 1:
         return
     u0 = jnp.zeros(problem.params.size, problem.dtype)
     ahead(fit_program, _static(problem, solver, max_steps, rtol, atol, progress), u0,
           problem.data, jnp.asarray(0, jnp.int32), persist=progress is None)
-    ahead(linearized_rows, config(problem), u0, problem.data)  # the diagnosis' `linearize`
 
 
 def _solve(problem, solver, max_steps, rtol, atol, start, progress) -> Solution:
