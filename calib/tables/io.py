@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -156,9 +157,37 @@ def _read_png16(path: Path) -> np.ndarray:
                                                                        info["planes"])
 
 
+_DECODED: OrderedDict = OrderedDict()   # (path, size, mtime, inode, ...) -> Image
+DECODED_KEPT = 32
+
+
 def read_image(path, width: int, height: int, what: str = "target") -> Image:
     """The pixels of an 8- or 16-bit (or float) RGB(A) or gray image file, checked against
-    the viewport; errors name the file and say what was expected."""
+    the viewport; errors name the file and say what was expected. The last DECODED_KEPT
+    files read are kept decoded, keyed by their path, size, modification time and inode (as
+    Python keeps bytecode): a later fit of the same targets does not decode them again (a
+    16-bit PNG is decoded in Python, 80 ms at 256²). Each call gets its own arrays."""
+    try:
+        st = os.stat(path)
+        key = (str(Path(path).resolve()), st.st_size, st.st_mtime_ns, st.st_ino, width, height,
+               what)
+    except OSError:
+        key = None
+    if key is not None and key in _DECODED:
+        _DECODED.move_to_end(key)
+        img = _DECODED[key]
+    else:
+        img = _read_image(path, width, height, what)
+        if key is not None:
+            _DECODED[key] = img
+            while len(_DECODED) > DECODED_KEPT:
+                _DECODED.popitem(last=False)
+    return Image(img.rgb.copy(), None if img.alpha is None else img.alpha.copy(),
+                 img.floating, img.bits)
+
+
+def _read_image(path, width: int, height: int, what: str) -> Image:
+    """`read_image`, from the file."""
     import imageio.v3 as iio
     from PIL import Image as PILImage
 
