@@ -125,9 +125,13 @@ def reduce_sample(view, shown: np.ndarray, usable: np.ndarray, member) -> tuple:
     yy = (w * np.sum(shown ** 2, axis=1)) @ member[inv]
     geometry = eqx.tree_at(lambda g: (g.frags, g.flat_vertex), view.geometry, (None, None),
                            is_leaf=lambda x: x is None)
-    return ScanView(geometry, view.eye, view.center, view.key, corner.astype(np.int32),
-                    np.asarray(frags.front)[slots], G, b, G0, b0,
-                    member.astype(np.float64)), yy
+    # padded to the view's visible triangles (zero statistics): the shapes, and so the
+    # program, do not change with the sample or the mask (the profiles after an outlier refit)
+    pad = lambda x: np.concatenate([x, np.zeros((visible - K,) + x.shape[1:], x.dtype)])
+    visible = max(len(np.unique(np.asarray(frags.tri))), K)
+    return ScanView(geometry, view.eye, view.center, view.key, pad(corner.astype(np.int32)),
+                    pad(np.asarray(frags.front)[slots]), pad(G), pad(b), pad(G0), pad(b0),
+                    pad(member.astype(np.float64))), yy
 
 
 def _segment_sum(ids: np.ndarray, k: int, x: np.ndarray) -> np.ndarray:
