@@ -25,10 +25,11 @@ from .problem.problem import SATURATED_ERROR, Problem, saturated_fraction, setup
 from .problem.targets import load_target
 from .results.diagnosis import Diagnosis, diagnose
 from .results.errors import image_errors
-from .results.images import fitted_images, view_image
+from .results.images import compile_ahead as images_ahead
+from .results.images import fitted_images, holdout_shots
 from .results.lossy import codecs_of, with_codec_intervals
 from .results.outliers import Outliers, find, refit
-from .solve.least_squares import Solution, solve
+from .solve.least_squares import Solution, compile_ahead, linearize_ahead, solve
 from .solve.multistart import best_of_starts
 from .solve.start import initial_values
 
@@ -144,19 +145,24 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
     problem = setup(scene, list(free), list(tie), targets=targets, masks=masks, loss=loss,
                     reduce=False if full else None, dtype=dtype, prior=prior,
                     prior_weight=prior_weight)
+    held = holdout_shots(problem)  # rendered with the fitted views, by one program
+    # the later stages' programs compile on a background thread while the start scan runs
+    compile_ahead(problem, solver, max_steps, progress=progress)
+    images_ahead(problem, held)
+    linearize_ahead(problem)
     if isinstance(start, bool):
         start = initial_values(problem) if start else problem.params.start_values()
     solve_from = lambda x: solve(problem, solver, max_steps, start=x, progress=progress)
     solution, note = best_of_starts(problem, solve_from(start), start, solve_from)
     notes = [note] if note else []
-    images = fitted_images(problem, solution.state)
+    images, held_images = fitted_images(problem, solution.state, held)
     found = None
     if solution.success and outliers:
         found = find(solution, images)
         if found.excluded:
             solution = refit(solution, found, start, max_steps=max_steps, progress=progress)
             problem = solution.problem
-            images = fitted_images(problem, solution.state)
+            images, held_images = fitted_images(problem, solution.state, held)
     # (a solve that did not converge is diagnosed where it stopped; profiles there say little)
     failure = None if not solution.success else degenerate(problem, solution.state, images)
     if failure:
@@ -172,11 +178,10 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
         "outliers": outliers, "profile": profile, "targets": "scene" if targets is None else "given"})
     if result.success and any(codecs_of(problem)):     # JPEG targets: the codec's intervals
         result = with_codec_intervals(result)
-    for i, view in enumerate(scene.views):
-        if view.holdout and view.target is not None:
-            target = load_target(scene, i)
-            image, covered = view_image(scene, i, solution.state)
-            shown = target.display(float(solution.state.views[i].exposure))
-            result.holdout[i] = image_errors(image, shown, target.counted, covered)
-            result.holdout_images[i] = image
+    for i, image in held_images.items():
+        target = load_target(scene, i)
+        shown = target.display(float(solution.state.views[i].exposure))
+        covered = held[i].geometry.frags.coverage()
+        result.holdout[i] = image_errors(image, shown, target.counted, covered)
+        result.holdout_images[i] = image
     return result

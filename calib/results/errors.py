@@ -13,7 +13,7 @@ import numpy as np
 from model.render import to_uint8
 
 from ..problem.color import delta_e_2000_srgb
-from ..solve.programs import compiled
+from ..solve.programs import ahead, compiled
 
 KEYS = ("rmse_255", "delta_e_mean", "delta_e_p95", "ssim", "saturated_target", "saturated_fit")
 LABELS = {"rmse_255": "RMSE (of 255)", "delta_e_mean": "mean ΔE00",
@@ -36,6 +36,12 @@ def _delta_e(_, pred, target) -> jax.Array:
     return delta_e_2000_srgb(pred, target)
 
 
+def compile_ahead(height: int, width: int) -> None:
+    """Start compiling `image_errors`' program for (height, width) images in the background."""
+    pixels = jax.ShapeDtypeStruct((height * width, 3), np.float64)
+    ahead(_delta_e, None, pixels, pixels)
+
+
 def delta_e(pred: np.ndarray, target: np.ndarray) -> np.ndarray:
     """(N,) CIEDE2000 between display colors (N, 3) and (N, 3)."""
     return np.asarray(compiled(_delta_e, None, pred, target)(pred, target))
@@ -50,7 +56,8 @@ def image_errors(fitted: np.ndarray, target: np.ndarray, counted: np.ndarray,
 
     pred8 = to_uint8(fitted) / 255.0
     diff = (pred8 - target)[counted] * 255
-    de = delta_e(pred8[counted], target[counted])
+    # (over the whole image, then cut: one compiled program for every view of this size)
+    de = delta_e(pred8.reshape(-1, 3), np.asarray(target).reshape(-1, 3))[counted.reshape(-1)]
     _, ssim_map = structural_similarity(pred8, target, channel_axis=2, data_range=1.0, full=True)
     on = counted & covered
     sat = lambda img: float(np.mean((img[on] >= 254.5 / 255) | (img[on] <= 0.5 / 255))) \

@@ -26,7 +26,7 @@ from ..problem.residual import Spec
 from ..problem.residual import rows as plain_rows
 from . import jacobian as grouping
 from .descent import GroupedDampedNewton
-from .programs import compiled
+from .programs import ahead, compiled
 from .solvers import SOLVERS, method
 
 
@@ -84,19 +84,36 @@ def _lazy(config: Config, data, structure):
     return (lambda: structure_of(config, data)) if structure is None else (lambda: structure)
 
 
-def jacobian_rows(config: Config, values: jax.Array, data, structure=None) -> jax.Array:
-    """(rows, n) ∂rows/∂values by forward mode (n is small, rows large): from the grouped
-    columns where config.colors is set (structure as in `rows`)."""
+def linearized_rows(config: Config, values: jax.Array, data, structure=None) -> tuple:
+    """(rows (rows,), ∂rows/∂values (rows, n)) by forward mode (n is small, rows large): from
+    the grouped columns where config.colors is set (structure as in `rows`)."""
+    fn = lambda v: plain_rows(config.spec, v, data)
     if config.colors is None:
-        return jax.jacfwd(rows, argnums=1)(config, values, data)
-    return grouping.expand(lambda v: plain_rows(config.spec, v, data), config.colors,
-                           _lazy(config, data, structure), values)
+        return grouping.columns(fn, tuple(range(values.shape[0])), values)
+    return grouping.expand(fn, config.colors, _lazy(config, data, structure), values)
+
+
+def jacobian_rows(config: Config, values: jax.Array, data, structure=None) -> jax.Array:
+    """(rows, n) ∂rows/∂values (see `linearized_rows`)."""
+    return linearized_rows(config, values, data, structure)[1]
+
+
+def linearize_ahead(problem) -> None:
+    """Start compiling `linearize`'s program for `problem` (calib.solve.programs.ahead)."""
+    ahead(linearized_rows, config(problem), jnp.zeros(problem.params.size, problem.dtype),
+          problem.data)
+
+
+def linearize(problem, values) -> tuple[np.ndarray, np.ndarray]:
+    """(the residual (rows,), its Jacobian (rows, n)) at physical `values`, one program."""
+    x, data = jnp.asarray(values, problem.dtype), problem.data
+    r, J = compiled(linearized_rows, config(problem), x, data)(x, data)
+    return np.asarray(r), np.asarray(J)
 
 
 def jacobian(problem, values) -> np.ndarray:
     """(rows, n) Jacobian of the residual with respect to the physical values."""
-    x, data = jnp.asarray(values, problem.dtype), problem.data
-    return np.asarray(compiled(jacobian_rows, config(problem), x, data)(x, data))
+    return linearize(problem, values)[1]
 
 
 @dataclass
@@ -254,6 +271,23 @@ def _bounded(problem, start, max_steps, rtol, progress) -> Solution:
                     [f"l-bfgs-b (bounds as they are): {status} after {int(res.nit)} steps"])
 
 
+def _static(problem, solver, max_steps, rtol, atol, progress) -> tuple:
+    """The static argument of `fit_program` for a solve of `problem`."""
+    return (config(problem), solver, max_steps, rtol, atol, progress is not None)
+
+
+def compile_ahead(problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
+                  atol: float = 1e-8, progress=None) -> None:
+    """Start compiling the program `solve` will run (calib.solve.programs.ahead), e.g. while
+    the start is being found; nothing for a solver or option `solve` refuses."""
+    if solver not in SOLVERS or isinstance(max_steps, bool) or not isinstance(max_steps, int) \
+            or max_steps < 1:
+        return
+    u0 = jnp.zeros(problem.params.size, problem.dtype)
+    ahead(fit_program, _static(problem, solver, max_steps, rtol, atol, progress), u0,
+          problem.data, jnp.asarray(0, jnp.int32), persist=progress is None)
+
+
 def _solve(problem, solver, max_steps, rtol, atol, start, progress) -> Solution:
     """One compiled solve with `solver` (see `solve`)."""
     if solver not in SOLVERS:
@@ -267,7 +301,7 @@ def _solve(problem, solver, max_steps, rtol, atol, start, progress) -> Solution:
                          f"{start.shape} {'with non-finite values' if start.size else ''}")
     u0 = jnp.asarray(params.u_of(start), dtype)
     data = problem.data
-    static = (config(problem), solver, max_steps, rtol, atol, progress is not None)
+    static = _static(problem, solver, max_steps, rtol, atol, progress)
     history = []
     with _LOCK:
         token = next(_TOKENS)
