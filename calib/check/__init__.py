@@ -16,9 +16,13 @@
 calib.testing holds the assertions built on these.
 """
 
-from .compare import MODES, Comparison, Row, compare
-from .errors import CheckError
-from .tolerances import DEFAULTS, Tolerance, Tolerances, load_tolerances
+from .._lazy import lazy
+
+# imported on first use (calib._lazy): `calib --help` adds these commands without jax
+lazy(__name__, {**dict.fromkeys(("MODES", "Comparison", "Row", "compare"), ".compare"),
+                "CheckError": ".errors",
+                **dict.fromkeys(("DEFAULTS", "Tolerance", "Tolerances", "load_tolerances"),
+                                ".tolerances")})
 
 __all__ = ["DEFAULTS", "MODES", "CheckError", "Comparison", "Row", "Tolerance", "Tolerances",
            "compare", "load_tolerances"]

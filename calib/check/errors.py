@@ -3,7 +3,7 @@
 import tomllib
 from pathlib import Path
 
-from ..tables.presets import TableError
+from ..tables.errors import TableError
 
 
 class CheckError(TableError):

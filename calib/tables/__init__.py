@@ -10,10 +10,16 @@
 - `io`: atomic writes and 8- and 16-bit image files.
 """
 
-from .export import FORMATS, ExportError, dumps, export
-from .presets import (TableError, light_model_preset, material_preset, materials_from_table,
-                      preset_names, rig_preset)
-from .table import build_table, load_table
+from .._lazy import lazy
+
+# imported on first use (calib._lazy): a command that only needs the files or the errors
+# does not import the model (and jax)
+lazy(__name__, {**dict.fromkeys(("FORMATS", "ExportError", "dumps", "export"), ".export"),
+                "TableError": ".errors",
+                **dict.fromkeys(("light_model_preset", "material_preset",
+                                 "materials_from_table", "preset_names", "rig_preset"),
+                                ".presets"),
+                **dict.fromkeys(("build_table", "load_table"), ".table")})
 
 __all__ = ["ExportError", "FORMATS", "TableError", "build_table", "dumps", "export",
            "light_model_preset", "load_table", "material_preset", "materials_from_table",

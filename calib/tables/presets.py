@@ -24,13 +24,10 @@ from model.presets import PresetError, preset, preset_names  # noqa: F401  (re-e
 from model.rig import Rig
 from model.state import Light, LightModel, Material
 
+from .errors import TableError  # noqa: F401  (re-exported)
 from .numbers import f32_float
 
 _MAKERS = {"material": Material.make, "light_model": LightModel.make, "rig": Rig.make}
-
-
-class TableError(ValueError):
-    """A fitted scene or parameter table that cannot be read; the message names the file."""
 
 
 def values(obj, kind: str) -> dict:
