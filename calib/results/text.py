@@ -84,7 +84,8 @@ def fit_text(result, rep: dict) -> str:
     for i, e in result.holdout.items():
         add(f"held-out view {i}: {errors_line(e)}")
     add("  (errors: the fitted frame rounded to 8 bits, as GL writes it, against the target "
-          "as the fit displays it, on the counted pixels; against a float target the rounding alone is RMSE 0.29/255)")
+        "as the fit displays it, on the counted pixels; against a float target the rounding "
+        "alone is RMSE 0.29/255)")
     o = result.outliers
     if o is not None and o.pixels:
         if o.excluded:
