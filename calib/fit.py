@@ -153,7 +153,8 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
     if isinstance(start, bool):
         start = initial_values(problem) if start else problem.params.start_values()
     solve_from = lambda x: solve(problem, solver, max_steps, start=x, progress=progress)
-    solution, note = best_of_starts(problem, solve_from(start), start, solve_from)
+    # (the outlier refit and the record start where the kept solve started)
+    solution, start, note = best_of_starts(problem, solve_from(start), start, solve_from)
     notes = [note] if note else []
     images, held_images = fitted_images(problem, solution.state, held)
     found = None

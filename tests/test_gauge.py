@@ -128,10 +128,11 @@ def test_best_of_starts_keeps_the_lowest_cost_and_says_when_starts_disagree(monk
     problem = setup(s, EXPOSURE, targets=target)
     ends = {0.5: _Sol(8.0, 1.0), 2.0: _Sol(3.0, 9.0, success=False)}
     monkeypatch.setattr(multistart, "replace", lambda sol, **kw: (sol, kw))
-    (best, changes), note = multistart.best_of_starts(
+    (best, changes), kept, note = multistart.best_of_starts(
         problem, _Sol(5.05, 2.0), np.array([1.0]), lambda x: ends[float(x[0])])
+    assert kept[0] == 0.5
     assert best.values[0] == 8.0 and note is not None and "depends on the start" in note
     assert "5.05" in note and "8" in note and "multi-start" in changes["stages"][-1]
-    (best, _), note = multistart.best_of_starts(
+    (best, _), _, note = multistart.best_of_starts(
         problem, _Sol(8.0, 1.0), np.array([1.0]), lambda x: _Sol(8.0, 1.0 + 1e-9))
     assert note is None

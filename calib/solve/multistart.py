@@ -9,7 +9,7 @@ shapes), so each costs only its run. The lowest cost is kept, and where starts e
 that differ beyond their tolerance, the Solution's stages say that the answer depends on the
 start.
 
-    best, note = best_of_starts(problem, first, start, solve_from)
+    best, kept_start, note = best_of_starts(problem, first, start, solve_from)
 """
 
 from __future__ import annotations
@@ -43,12 +43,13 @@ def starts(params, start: np.ndarray, factors=FACTORS) -> list[np.ndarray]:
 
 def best_of_starts(problem, first, start: np.ndarray, solve_from):
     """(the Solution of lowest cost among `first` (from `start`) and `solve_from(x)` for each
-    of `starts`, a note or None): the note names the ends where they differ."""
-    others = [solve_from(x) for x in starts(problem.params, start)]
+    of `starts`, the start it came from, a note or None): the note names the ends where they
+    differ."""
+    others = starts(problem.params, start)
     if not others:
-        return first, None
+        return first, start, None
     cols = exposure_columns(problem.params)
-    runs = [(start, first)] + list(zip(starts(problem.params, start), others))
+    runs = [(start, first)] + [(x, solve_from(x)) for x in others]
     ok = [(x, s) for x, s in runs if s.success] or runs
     best_x, best = min(ok, key=lambda r: r[1].cost)
     scale = np.maximum(np.abs(best.values), 1e-12)
@@ -62,4 +63,4 @@ def best_of_starts(problem, first, start: np.ndarray, solve_from):
     stage = f"multi-start over the exposure: {ends}; kept the start at {best_x[cols][0]:.4g}"
     return replace(best, compile_s=sum(s.compile_s for _, s in runs),
                    run_s=sum(s.run_s for _, s in runs),
-                   stages=best.stages + [stage]), note
+                   stages=best.stages + [stage]), best_x, note
