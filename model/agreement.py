@@ -38,8 +38,9 @@ def agreement(scene, gl_image: np.ndarray, view: int = 0) -> Agreement:
     """Compare the model's 8-bit render of `scene` with an OpenGL image of it."""
     ours = to_uint8(render(scene, view))
     diff = np.abs(ours.astype(int) - gl_image.astype(int)).max(axis=-1)
-    ids = tri_ids(prepare(scene, view).frags)
-    bg = np.rint(np.asarray(scene.background) * 255).astype(int)
+    geometry = prepare(scene, view)
+    ids = tri_ids(geometry.frags)
+    bg = np.rint(np.asarray(geometry.background) * 255).astype(int)   # the cleared buffer
     ours_cov = ids >= 0
     gl_cov = np.any(gl_image.astype(int) != bg, axis=-1) | (ours_cov & (diff <= 1))
     iou = (ours_cov & gl_cov).sum() / max((ours_cov | gl_cov).sum(), 1)

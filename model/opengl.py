@@ -6,6 +6,13 @@ is turned once into de-indexed client vertex arrays (positions, normals (N, 3) f
 order) plus a list of draw calls per material run; each render only loads lighting, materials
 and matrices and replays the draw calls, so re-rendering with changed constants is cheap.
 
+With `scene.framebuffer_srgb` it draws into a framebuffer object whose color renderbuffer is
+GL_SRGB8_ALPHA8 (and whose depth renderbuffer is GL_DEPTH_COMPONENT24, as OSMesa's own
+buffer) with GL_FRAMEBUFFER_SRGB enabled, cleared and drawn the same way, and reads the stored
+(encoded) values back with glReadPixels. It needs GL 3.0 or ARB_framebuffer_object with
+ARB_framebuffer_sRGB; Mesa's OSMesa compatibility context has both. OSMesa's own buffer is
+not sRGB-capable: the enable alone would change nothing there.
+
 Primitives: consecutive triangles of one `mesh.face` with `provoking == 0` are one GL_POLYGON
 (vertices t[first][0], t[first][1], then t[k][2] for each of its triangles: the fan GL draws);
 a triangle with `provoking == 2` is a GL_TRIANGLES triangle with its corners in stored order.
@@ -102,12 +109,15 @@ def _build_geometry(mesh, GL) -> _Geometry:
 
 class GLRenderer:
     """One OSMesa RGBA context (24-bit depth) and its (height, width, 4) uint8 color buffer,
-    created on the first render. Geometry is cached for the last `scene.mesh` object drawn."""
+    created on the first render, and an sRGB framebuffer object of the same size, created on
+    the first render of a `framebuffer_srgb` scene. Geometry is cached for the last
+    `scene.mesh` object drawn."""
 
     def __init__(self, width: int, height: int):
         self.width, self.height = int(width), int(height)
         self._ctx = None
         self._buf = None
+        self._fbo = None
         self._mesh = None
         self._geom: _Geometry | None = None
 
@@ -133,13 +143,63 @@ class GLRenderer:
         """Destroy the context (a later render creates a new one)."""
         if self._ctx is not None and _GL is not None:
             _GL[1].OSMesaDestroyContext(self._ctx)
-        self._ctx = self._buf = self._mesh = self._geom = None
+        self._ctx = self._buf = self._fbo = self._mesh = self._geom = None
 
     def __del__(self):
         try:
             self.close()
         except Exception:
             pass
+
+    def _srgb_framebuffer(self, GL) -> int:
+        """The framebuffer object with a GL_SRGB8_ALPHA8 color and a 24-bit depth renderbuffer
+        (created once); RuntimeError where this OpenGL cannot make one."""
+        if self._fbo is not None:
+            return self._fbo
+        try:
+            fbo = GL.glGenFramebuffers(1)
+            GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fbo)
+            color, depth = GL.glGenRenderbuffers(2)
+            for rb, fmt, attachment in ((color, GL.GL_SRGB8_ALPHA8, GL.GL_COLOR_ATTACHMENT0),
+                                        (depth, GL.GL_DEPTH_COMPONENT24, GL.GL_DEPTH_ATTACHMENT)):
+                GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, rb)
+                GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, fmt, self.width, self.height)
+                GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, attachment, GL.GL_RENDERBUFFER, rb)
+            complete = GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER) == GL.GL_FRAMEBUFFER_COMPLETE
+            encoding = GL.glGetFramebufferAttachmentParameteriv(
+                GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0,
+                GL.GL_FRAMEBUFFER_ATTACHMENT_COLOR_ENCODING)
+        except Exception as exc:  # PyOpenGL's NullFunctionError, GLError
+            raise RuntimeError("framebuffer_srgb: this OpenGL cannot make an sRGB framebuffer "
+                               f"object (GL 3.0 or ARB_framebuffer_object and "
+                               f"ARB_framebuffer_sRGB are needed): {exc}") from exc
+        if not complete or int(encoding) != GL.GL_SRGB:
+            raise RuntimeError("framebuffer_srgb: the GL_SRGB8_ALPHA8 framebuffer object is "
+                               f"{'not complete' if not complete else 'not sRGB-encoded'}")
+        self._fbo = fbo
+        return fbo
+
+    def _bind_target(self, GL, srgb: bool) -> None:
+        """Draw into the sRGB framebuffer object with GL_FRAMEBUFFER_SRGB on, or into OSMesa's
+        own buffer (the enable off, where it was ever turned on)."""
+        if srgb:
+            GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, self._srgb_framebuffer(GL))
+            GL.glEnable(GL.GL_FRAMEBUFFER_SRGB)
+        elif self._fbo is not None:
+            GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
+            GL.glDisable(GL.GL_FRAMEBUFFER_SRGB)
+
+    def _read_back(self, GL, srgb: bool) -> np.ndarray:
+        """(height, width, 3) uint8 of what was drawn, row 0 at the top: the sRGB object's
+        stored values, read with the enable off (a plain copy of the stored bytes), or
+        OSMesa's buffer."""
+        if not srgb:
+            return np.array(np.asarray(self._buf)[::-1, :, :3], dtype=np.uint8)
+        GL.glDisable(GL.GL_FRAMEBUFFER_SRGB)
+        GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
+        raw = GL.glReadPixels(0, 0, self.width, self.height, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE)
+        img = np.frombuffer(raw, np.uint8).reshape(self.height, self.width, 4)
+        return np.array(img[::-1, :, :3])
 
     @staticmethod
     def _set_lights(GL, lighting: Lighting, modelview: np.ndarray) -> None:
@@ -203,6 +263,7 @@ class GLRenderer:
         if self._mesh is not mesh:
             self._geom, self._mesh = _build_geometry(mesh, GL), mesh
         geom = self._geom
+        self._bind_target(GL, scene.framebuffer_srgb)
         GL.glViewport(0, 0, self.width, self.height)
         GL.glClearColor(*(float(c) for c in scene.background[:3]), 1.0)
         GL.glClearDepth(1.0)
@@ -235,7 +296,7 @@ class GLRenderer:
             GL.glDisableClientState(GL.GL_VERTEX_ARRAY)
             GL.glDisableClientState(GL.GL_NORMAL_ARRAY)
         GL.glFinish()
-        return np.array(np.asarray(self._buf)[::-1, :, :3], dtype=np.uint8)
+        return self._read_back(GL, scene.framebuffer_srgb)
 
 
 _RENDERERS: dict[tuple[int, int], GLRenderer] = {}

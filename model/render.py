@@ -4,7 +4,9 @@
     colors   = shade(geometry, lighting)     # JAX, every iteration: (P, 3) fragment colors
     image    = composite(colors, ...)        # (H, W, 3)
 
-Only vertices of visible triangles are lit. The framebuffer stores round(255 c).
+Only vertices of visible triangles are lit. The framebuffer stores round(255 v), v the
+fragment's value as written (model.framebuffer): its color c, or sRGB(c) with the scene's
+`framebuffer_srgb`; the background is the cleared buffer's value, encoded alike.
 
 Shade models: "smooth" (Gouraud: lit at vertices, colors interpolated), "flat" (the provoking
 vertex's color) as OpenGL 1.x draws them, and "phong": the same lighting equation evaluated
@@ -20,6 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .budget import check_view
+from .framebuffer import cleared, written
 from .lighting import LightingKey, lighting_key, shade_points, shade_vertices
 from .raster import Fragments, clip_coordinates, composite, interpolate, rasterize
 from .scene import Scene
@@ -32,7 +35,9 @@ class ViewGeometry(eqx.Module):
     frags: fragments with vertex ids into the compact vertex set of U visible vertices;
     eye_positions, eye_normals (U, 3) float64; material (U,) int32; clip (U, 4) float64;
     modelview (4, 4); material_names: what `material` indexes; flat_vertex (P,) compact
-    provoking vertex per fragment, or None (smooth, phong); phong: light per fragment.
+    provoking vertex per fragment, or None (smooth, phong); phong: light per fragment;
+    srgb: fragments are sRGB-encoded as they are written (GL_FRAMEBUFFER_SRGB); background:
+    the cleared color buffer's value (the scene's background, encoded where `srgb`).
     A pytree (arrays are leaves), so it can be passed into jitted functions as data."""
 
     frags: Fragments
@@ -45,6 +50,13 @@ class ViewGeometry(eqx.Module):
     background: tuple[float, float, float] = eqx.field(static=True)
     material_names: tuple[str, ...] = eqx.field(static=True)
     phong: bool = eqx.field(static=True, default=False)
+    srgb: bool = eqx.field(static=True, default=False)
+
+    @property
+    def vertex_mix(self) -> bool:
+        """Whether a pixel's stored value is a mix of its triangle's vertex colors (Gouraud or
+        flat shading written as it is): what the per-triangle reductions of a fit need."""
+        return not self.phong and not self.srgb
 
 
 def prepare(scene: Scene, view: int = 0) -> ViewGeometry:
@@ -68,8 +80,9 @@ def prepare(scene: Scene, view: int = 0) -> ViewGeometry:
     eye = mesh.positions[used] @ mv[:3, :3].T + mv[:3, 3]
     return ViewGeometry(frags, eye, mesh.normals[used] @ normal_matrix.T,
                         mesh.material[used].astype(np.int32), clip[used], mv, flat,
-                        tuple(scene.background), tuple(mesh.material_names),
-                        scene.shade_model == "phong")
+                        cleared(scene.background, scene.framebuffer_srgb),
+                        tuple(mesh.material_names), scene.shade_model == "phong",
+                        scene.framebuffer_srgb)
 
 
 def vertex_colors(geometry: ViewGeometry, lighting: Lighting, key: LightingKey | None = None,
@@ -97,12 +110,23 @@ def fragment_colors(geometry: ViewGeometry, lighting: Lighting, frags: Fragments
 
 
 def shade(geometry: ViewGeometry, lighting: Lighting, key: LightingKey | None = None,
-          dtype=jnp.float32) -> jax.Array:
-    """(P, 3) fragment colors of `geometry` under `lighting`, computed in `dtype`."""
+          dtype=jnp.float32, sel=None) -> jax.Array:
+    """(P, 3) the values `geometry`'s fragments write under `lighting` (their colors, or the
+    colors sRGB-encoded with `geometry.srgb`), computed in `dtype`; sel (Q,): only those
+    fragments, (Q, 3) (only they are interpolated or lit: a subset costs its size)."""
+    frags, flat = geometry.frags, geometry.flat_vertex
+    if sel is not None:
+        sel = jnp.asarray(sel)
+        frags = eqx.tree_at(lambda f: (f.pixel, f.tri, f.vertex, f.bary, f.ndc), frags,
+                            tuple(jnp.asarray(a)[sel] for a in
+                                  (frags.pixel, frags.tri, frags.vertex, frags.bary, frags.ndc)))
+        flat = None if flat is None else jnp.asarray(flat)[sel]
     if geometry.phong:
-        return fragment_colors(geometry, lighting, geometry.frags, key, dtype)
-    front, back = vertex_colors(geometry, lighting, key, dtype)
-    return interpolate(front, back, geometry.frags, flat_vertex=geometry.flat_vertex)
+        colors = fragment_colors(geometry, lighting, frags, key, dtype)
+    else:
+        front, back = vertex_colors(geometry, lighting, key, dtype)
+        colors = interpolate(front, back, frags, flat_vertex=flat)
+    return written(colors, geometry.srgb)
 
 
 def image(geometry: ViewGeometry, lighting: Lighting, key: LightingKey | None = None,

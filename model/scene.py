@@ -44,7 +44,9 @@ class View:
 @dataclass(frozen=True, eq=False)
 class Scene:
     """Everything a render needs. With a `rig`, its five lights are GL_LIGHT0..4 of every view
-    and `lighting.lights` follow them (GL_LIGHT5..)."""
+    and `lighting.lights` follow them (GL_LIGHT5..). `framebuffer_srgb`: GL_FRAMEBUFFER_SRGB
+    is enabled on an sRGB-capable color buffer (model.framebuffer: fragments and the clear
+    color are sRGB-encoded as they are written)."""
 
     width: int
     height: int
@@ -56,6 +58,7 @@ class Scene:
     rig: Rig | None = None
     path: Path | None = None
     meshes: tuple[Path, ...] = ()
+    framebuffer_srgb: bool = False
 
     @property
     def inputs(self) -> tuple[Path, ...]:
@@ -114,7 +117,8 @@ SCHEMA = {
     "viewport": {"width": "pos_int", "height": "pos_int"},
     "camera": _CAMERA,
     "light_model": {"preset": str, **_gl_schema("light_model")},
-    "render": {"shade_model": ("smooth", "flat", "phong"), "background": XYZ},
+    "render": {"shade_model": ("smooth", "flat", "phong"), "background": XYZ,
+               "framebuffer_srgb": bool},
     "light": _gl_schema("light"),
     "material": {"preset": str, **_gl_schema("material"), "back": dict},
     "rig": {"preset": str, **_gl_schema("rig")},
@@ -165,6 +169,8 @@ def read_table(table, kind: str, where: str) -> dict:
             top = 16384 if t == "pos_int" else 64
             if isinstance(value, bool) or not isinstance(value, int) or not 0 < value <= top:
                 raise SceneError(f"{at} = {value!r}: expected an integer in [1, {top}]")
+        elif t is bool and not isinstance(value, bool):
+            raise SceneError(f"{at} = {value!r}: expected a boolean, true or false")
         elif isinstance(t, type) and not isinstance(value, t):
             raise SceneError(f"{at} = {value!r}: expected {t.__name__}")
         out[key] = value
@@ -279,7 +285,8 @@ def loads_scene(text: str, base: Path = Path("."), name: str = "<scene>") -> Sce
     if not views:
         views = [View(_camera(cam, width, height, f"{name}: camera"))]
     return Scene(width, height, lighting, mesh, tuple(views), rnd.get("shade_model", "smooth"),
-                 tuple(rnd.get("background", (0.0, 0.0, 0.0))), rig, None, obj_files)
+                 tuple(rnd.get("background", (0.0, 0.0, 0.0))), rig, None, obj_files,
+                 rnd.get("framebuffer_srgb", False))
 
 
 def _mesh(objects: list, base: Path, name: str, materials: tuple[str, ...]) -> Mesh:

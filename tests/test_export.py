@@ -83,7 +83,8 @@ def _geometry(scene, path: Path) -> None:
             idx, mode = list(tri[t]), 0
         prims.append((order.index(mesh.material_names[mesh.material[tri[t][0]]]), mode, idx))
         t = u + 1
-    lines = [f"{scene.width} {scene.height} {int(scene.shade_model == 'smooth')}",
+    lines = [f"{scene.width} {scene.height} {int(scene.shade_model == 'smooth')} "
+             f"{int(scene.framebuffer_srgb)}",
              " ".join(map(repr, map(float, scene.background))),
              " ".join(repr(float(x)) for x in np.asarray(cam.projection).T.reshape(-1)),
              " ".join(repr(float(x)) for x in np.asarray(cam.modelview).T.reshape(-1)),
@@ -95,7 +96,8 @@ def _geometry(scene, path: Path) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-def test_c_header_draws_through_osmesa_as_the_model_renders(tmp_path, gl):
+def _toolchain(tmp_path: Path) -> tuple[str, str]:
+    """gcc and g++, where they and OSMesa's headers and library are there (else a skip)."""
     gcc, gxx = shutil.which("gcc"), shutil.which("g++")
     _need(gcc is not None and gxx is not None, "gcc and g++ are needed to compile the header")
     probe = tmp_path / "probe.c"
@@ -104,7 +106,26 @@ def test_c_header_draws_through_osmesa_as_the_model_renders(tmp_path, gl):
                        capture_output=True, text=True)
     _need(r.returncode == 0, "OSMesa headers or library missing (apt-get install "
           f"libosmesa6-dev): {r.stderr.strip()[:200]}")
+    return gcc, gxx
 
+
+def _strict(gcc: str, gxx: str, folder: Path) -> tuple[list[str], list[str]]:
+    return ([gcc, "-std=c89", "-pedantic", "-Wall", "-Wextra", "-Werror", "-I", str(folder)],
+            [gxx, "-x", "c++", "-pedantic", "-Wall", "-Wextra", "-Werror", "-I", str(folder)])
+
+
+def _draw(scene, folder: Path) -> np.ndarray:
+    """(H, W, 3) uint8: `scene` drawn by the compiled tests/c/draw_scene.c (folder/draw)."""
+    _geometry(scene, folder / "geometry.txt")
+    r = subprocess.run([str(folder / "draw"), "geometry.txt", "out.rgba"], cwd=folder,
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    raw = np.fromfile(folder / "out.rgba", np.uint8)
+    return raw.reshape(scene.height, scene.width, 4)[::-1, :, :3]
+
+
+def test_c_header_draws_through_osmesa_as_the_model_renders(tmp_path, gl):
+    gcc, gxx = _toolchain(tmp_path)
     scene_path = _write_scene(tmp_path)
     header = export(scene_path, "c", tmp_path / "lighting.h")
     text = header.read_text()
@@ -114,23 +135,16 @@ def test_c_header_draws_through_osmesa_as_the_model_renders(tmp_path, gl):
                  "enum calib_material {", "CALIB_STEEL_BEAM,", "CALIB_M_2X4,", "CALIB_PANEL\n",
                  "glDisable(GL_LIGHT2);", "glPushMatrix();", "glLoadIdentity();"):
         assert decl in text, decl
+    assert "GL_FRAMEBUFFER_SRGB" not in text        # display-space lighting, GL's default
 
-    strict_c = [gcc, "-std=c89", "-pedantic", "-Wall", "-Wextra", "-Werror", "-I", str(tmp_path)]
-    strict_cxx = [gxx, "-x", "c++", "-pedantic", "-Wall", "-Wextra", "-Werror", "-I",
-                  str(tmp_path)]
+    strict_c, strict_cxx = _strict(gcc, gxx, tmp_path)
     _compile(strict_c + [str(C_DIR / "draw_scene.c"), "-o", "draw", "-lOSMesa"], tmp_path)
     _compile(strict_c + ["-c", str(C_DIR / "header_only.c"), "-o", "header_only.o"], tmp_path)
     for src in ("draw_scene.c", "header_only.c"):
         _compile(strict_cxx + ["-fsyntax-only", str(C_DIR / src)], tmp_path)
 
     scene = load_scene(scene_path)
-    _geometry(scene, tmp_path / "geometry.txt")
-    r = subprocess.run([str(tmp_path / "draw"), "geometry.txt", "out.rgba"], cwd=tmp_path,
-                       capture_output=True, text=True, timeout=60)
-    assert r.returncode == 0, r.stderr
-    raw = np.fromfile(tmp_path / "out.rgba", np.uint8)
-    img = raw.reshape(scene.height, scene.width, 4)[::-1, :, :3]
-
+    img = _draw(scene, tmp_path)
     ours = to_uint8(render(scene))
     diff = np.abs(img.astype(int) - ours.astype(int)).max(axis=-1)
     assert (diff <= 1).mean() >= 0.995, f"{(diff <= 1).mean():.4%} of pixels within 1/255"
@@ -143,6 +157,38 @@ def test_c_header_draws_through_osmesa_as_the_model_renders(tmp_path, gl):
     assert np.all(back[..., 2] > 2 * back[..., 1])
     # the header sets exactly the GL state of the reference renderer (model/opengl.py)
     assert np.array_equal(img, gl(scene))
+
+
+def test_c_header_of_a_framebuffer_srgb_scene_enables_it_and_draws_as_the_model(tmp_path, gl):
+    """`framebuffer_srgb = true`: calib_apply_lights() enables GL_FRAMEBUFFER_SRGB and the
+    header says what the framebuffer needs; a program that draws into an sRGB framebuffer
+    object with it gets Mesa's frame of the scene exactly and the model's within 1/255."""
+    gcc, gxx = _toolchain(tmp_path)
+    text = SCENE.replace('shade_model = "smooth"\n',
+                         'shade_model = "smooth"\nframebuffer_srgb = true\n', 1)
+    scene_path = _write_scene(tmp_path, text)
+    header = export(scene_path, "c", tmp_path / "lighting.h").read_text()
+    apply_lights = header[header.index("void calib_apply_lights(void)"):]
+    assert "glEnable(GL_FRAMEBUFFER_SRGB);" in apply_lights
+    assert "#define GL_FRAMEBUFFER_SRGB 0x8DB9" in header
+    opening = " ".join(header[:header.index("*/")].split())
+    for need in ("GL 3.0 or ARB_framebuffer_sRGB", "GLX_FRAMEBUFFER_SRGB_CAPABLE_ARB",
+                 "WGL_FRAMEBUFFER_SRGB_CAPABLE_ARB", "EGL_GL_COLORSPACE_SRGB_KHR",
+                 "GL_SRGB8_ALPHA8 color attachment", "before glClear"):
+        assert need in opening, need
+    strict_c, strict_cxx = _strict(gcc, gxx, tmp_path)
+    _compile(strict_c + [str(C_DIR / "draw_scene.c"), "-o", "draw", "-lOSMesa"], tmp_path)
+    _compile(strict_cxx + ["-fsyntax-only", str(C_DIR / "header_only.c")], tmp_path)
+
+    scene = load_scene(scene_path)
+    assert scene.framebuffer_srgb
+    img = _draw(scene, tmp_path)
+    assert np.array_equal(img, gl(scene))
+    ours = to_uint8(render(scene))
+    diff = np.abs(img.astype(int) - ours.astype(int)).max(axis=-1)
+    assert (diff <= 1).mean() >= 0.995, f"{(diff <= 1).mean():.4%} of pixels within 1/255"
+    plain = to_uint8(render(load_scene(_write_scene(tmp_path, SCENE, "plain.toml"))))
+    assert np.abs(img.astype(int) - plain.astype(int)).max() > 40    # really encoded
 
 
 # -------------------------------------------------------------------------------- round trips

@@ -136,7 +136,7 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
 
     targets/masks: per fitted view (the views not held out), arrays or image paths (default:
     the views' target/mask files). reduce: the per-triangle reduction (default: wherever it is
-    exact: loss "rgb", Gouraud or flat shading, no fitted exposure). prior: a State whose
+    exact: loss "rgb", Gouraud or flat shading, no sRGB framebuffer, no fitted exposure). prior: a State whose
     values the fit is pulled toward with weight `prior_weight` (per component, in the units of
     the residual), to fix a gauge the images cannot fix. generic: shade with `generic_key`
     (every enabled light runs its spot, attenuation and highlight code) instead of the scene's
@@ -156,10 +156,12 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
     held = frozenset(i for i, v in enumerate(scene.views) if v.holdout)
     params = select(state, list(free), list(tie), held)
     exposed = {p.owner for g in params.groups for p in g.paths if p.kind == "view"}
-    exact = loss == "rgb" and scene.shade_model != "phong" and not exposed
+    exact = (loss == "rgb" and scene.shade_model != "phong" and not scene.framebuffer_srgb
+             and not exposed)
     if reduce and not exact:
         raise FitError("the per-triangle reduction is exact only for the quadratic loss 'rgb', "
-                       "Gouraud or flat shading and fixed exposures; use the full residual")
+                       "Gouraud or flat shading written as it is (no framebuffer_srgb) and "
+                       "fixed exposures; use the full residual")
     reduce = exact if reduce is None else reduce
     name = scene.path or "scene"
     for i in exposed:

@@ -14,7 +14,11 @@ cost minus a constant, so the reduced residual has the same minimizer and the sa
 full one, at a length that does not grow with the image. A flat triangle reduces to one row per
 channel, √W (c − ȳ). What the reduction cannot take keeps the full residual: non-quadratic
 losses (ΔE00, robust), per-fragment lighting ("phong": a pixel's color is no mix of vertex
-colors), and a linear target whose exposure is fitted (its display values move with it).
+colors), an sRGB framebuffer (GL_FRAMEBUFFER_SRGB: a pixel stores sRGB(β·c), no linear
+function of the corner colors), and a linear target whose exposure is fitted (its display
+values move with it). GL's clamp is no such case: it acts on each vertex color before
+interpolation, so the corner colors c are clamped and the pixel stays linear in them; the
+sRGB encoding acts after interpolation, per fragment.
 
     spec = Spec(params.groups, "rgb", reduce=True, dtype="float64")
     r = rows(spec, values, (views, base_state, prior))      # (rows,), traced or not
@@ -29,8 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from model.lighting import LightingKey
-from model.raster import interpolate
-from model.render import ViewGeometry, fragment_colors, vertex_colors
+from model.render import ViewGeometry, shade, vertex_colors
 from model.scene import resolve_lighting
 from model.state import Lighting
 
@@ -161,18 +164,10 @@ def view_lighting(view: ViewData, state) -> Lighting:
 
 
 def predict(view: ViewData, state, dtype) -> jnp.ndarray:
-    """(Q, 3) predicted colors of the counted fragments. Only those are interpolated (or lit,
-    per fragment): a subsample (the start's shininess scan) costs its size, not the image's."""
-    lighting = view_lighting(view, state)
-    frags, sel, flat = view.geometry.frags, jnp.asarray(view.sel), view.geometry.flat_vertex
-    counted = eqx.tree_at(lambda f: (f.pixel, f.tri, f.vertex, f.bary, f.ndc), frags,
-                          tuple(jnp.asarray(a)[sel] for a in
-                                (frags.pixel, frags.tri, frags.vertex, frags.bary, frags.ndc)))
-    if view.geometry.phong:
-        return fragment_colors(view.geometry, lighting, counted, view.key, dtype)
-    front, back = vertex_colors(view.geometry, lighting, view.key, dtype)
-    return interpolate(front, back, counted,
-                       flat_vertex=None if flat is None else jnp.asarray(flat)[sel])
+    """(Q, 3) predicted values of the counted fragments, as the framebuffer stores them (sRGB-
+    encoded with GL_FRAMEBUFFER_SRGB). Only those are interpolated (or lit, per fragment): a
+    subsample (the start's shininess scan) costs its size, not the image's."""
+    return shade(view.geometry, view_lighting(view, state), view.key, dtype, view.sel)
 
 
 def shown(view: ViewData, state, dtype) -> jnp.ndarray:

@@ -25,7 +25,9 @@ barycentrics, every sum over a triangle's pixels is one over its statistics, per
 
 with D = ∂C/∂v_c by forward mode at the visible vertices (columns of different materials share
 a tangent: a vertex reads its own material's): the same numbers as the rows' (calib.problem.
-residual's reduction, with a channel mask), at the cost of the mesh instead of the pixels. Per-fragment lighting ("phong") has no such statistics and keeps the rows.
+residual's reduction, with a channel mask), at the cost of the mesh instead of the pixels.
+Per-fragment lighting ("phong") and an sRGB framebuffer (a pixel stores sRGB of the mix) have
+no such statistics and keep the rows.
 
     costs, values = run_scan(problem, plan, grid, values, steps, from_small)
 """
@@ -76,7 +78,7 @@ def plan_of(problem, scanned, all_colors) -> ScanPlan:
     return ScanPlan(config(problem), tuple(as_tuple(s) for s, _ in scanned),
                     tuple(as_tuple(c) for _, c in scanned), blocks,
                     as_tuple(np.concatenate([np.asarray(c, int) for c in all_colors] or [[]])),
-                    not problem.views[0].geometry.phong)
+                    problem.views[0].geometry.vertex_mix)
 
 
 class ScanView(eqx.Module):

@@ -33,6 +33,10 @@ from .scan import face_codes, plan_of, run_scan, scan_data
 
 GRID = np.geomspace(1.0, 128.0, 22)
 SAMPLE = 6000  # counted pixels per view used by the scan
+# Gauss–Newton steps of the start from colors of 1e-3: one where the frame is affine in the
+# colors; with GL_FRAMEBUFFER_SRGB a pixel stores sRGB(c), concave and steep near 0, and a step
+# from below lands short (from 1e-3 at about y/12.92), so the start takes more
+START_STEPS = {False: 1, True: 6}
 
 
 @dataclass
@@ -111,8 +115,9 @@ def profiles(problem, values, seed: int = 0, steps: int = 2) -> list[Profile]:
 
 
 def _scan(problem, values, seed, at_values, steps, from_small) -> list[Profile]:
-    """The scan of `profiles`; from_small: linearize once at colors of 1e-3 (nothing clamps
-    there, the model is affine in the colors), as the start does from OpenGL's defaults.
+    """The scan of `profiles`; from_small: linearize at colors of 1e-3 (nothing clamps
+    there, the model is affine in the colors but for an sRGB framebuffer's encoding), as the
+    start does from OpenGL's defaults.
     Every grid value in one compiled call (calib.solve.scan); the grid has len(GRID) + one
     value per scanned group either way (the start repeats GRID's last), so the start and the
     profiles run one program."""
@@ -144,7 +149,8 @@ def initial_values(problem, seed: int = 0) -> np.ndarray:
     params = problem.params
     out = params.start_values()
     comp = np.concatenate([[i] * g.size for i, g in enumerate(params.groups)])
-    for prof in _scan(problem, out, seed, at_values=False, steps=1, from_small=True):
+    steps = START_STEPS[problem.views[0].geometry.srgb]
+    for prof in _scan(problem, out, seed, at_values=False, steps=steps, from_small=True):
         best = int(np.argmin(prof.cost))
         out[comp == prof.group] = prof.grid[best]
         out[prof.columns] = prof.colors[best]

@@ -1,6 +1,8 @@
 """The C header of a parameter table: the constants as `static const GLfloat` arrays,
 `enum calib_material`, `calib_apply_material(face, m)` (the thesis' switch, seed 3.3.3) and
-`calib_apply_lights()`, C89 and C++.
+`calib_apply_lights()`, C89 and C++. For a scene with `framebuffer_srgb`, calib_apply_lights()
+also enables GL_FRAMEBUFFER_SRGB (the token defined where <GL/gl.h> predates GL 3.0), and the
+opening comment says what the framebuffer must be for that to encode anything.
 
 C names: a material name becomes NAME by replacing each run of characters that are not ASCII
 letters or digits with one '_', dropping '_' at either end and upper-casing ("steel-beam" ->
@@ -105,6 +107,20 @@ def _block(lines: list[str], depth: int = 1) -> list[str]:
     return [_IN * depth + line if line else "" for line in lines]
 
 
+GL_FRAMEBUFFER_SRGB = "0x8DB9"     # GL 3.0 and ARB_framebuffer_sRGB: the same value
+_SRGB_ABOUT = [
+    "Linear light (framebuffer_srgb): calib_apply_lights() enables GL_FRAMEBUFFER_SRGB, so",
+    "each fragment's color, and the clear color of a glClear after it, is taken as linear",
+    "and sRGB-encoded as it is written. That needs GL 3.0 or ARB_framebuffer_sRGB, and an",
+    "sRGB-capable color buffer: a default framebuffer asked for as such",
+    "(GLX_FRAMEBUFFER_SRGB_CAPABLE_ARB, WGL_FRAMEBUFFER_SRGB_CAPABLE_ARB, or",
+    "EGL_GL_COLORSPACE_KHR = EGL_GL_COLORSPACE_SRGB_KHR) or a framebuffer object with a",
+    "GL_SRGB8_ALPHA8 color attachment. Where the buffer is not sRGB-capable the enable",
+    "changes nothing, and the frames are darker than the fit: the constants were fitted",
+    "to encoded frames. Call it before glClear, so that the background is encoded too.",
+]
+
+
 def to_c(table: dict, guard: str = "CALIB_PARAMETERS_H") -> str:
     """A C89 / C++ header: the constants as `static const GLfloat` arrays, `enum calib_material`,
     `calib_apply_material(face, m)` (the thesis' switch, seed 3.3.3) and `calib_apply_lights()`."""
@@ -136,7 +152,10 @@ def to_c(table: dict, guard: str = "CALIB_PARAMETERS_H") -> str:
     decls += ["", "/* Light model and lights. */"]
     decls += _c_decls("CALIB_LIGHT_MODEL", lm, FIELDS["light_model"], "the light model", idents,
                       marks(table, "light_model", "light_model", lm))
+    srgb = bool(table["source"].get("framebuffer_srgb", False))
     body = ["glEnable(GL_LIGHTING);",
+            *(["/* Linear light: fragments are sRGB-encoded as they are written (see the top). */",
+               "glEnable(GL_FRAMEBUFFER_SRGB);"] if srgb else []),
             *_c_calls("glLightModel", None, "CALIB_LIGHT_MODEL", lm, FIELDS["light_model"])]
     eye = []
     params = [f for f in FIELDS["light"] if f.name not in _PLACEMENT]
@@ -188,6 +207,7 @@ def to_c(table: dict, guard: str = "CALIB_PARAMETERS_H") -> str:
         "Eye-frame lights are set inside glPushMatrix/glLoadIdentity/glPopMatrix on the",
         "modelview stack, which is left as it was, as is the matrix mode. The constants",
         f"assume glEnable(GL_NORMALIZE) and glShadeModel(GL_{src['shade_model'].upper()}).",
+        *([""] + _SRGB_ABOUT if srgb else []),
         "",
         "C names: each run of characters of a material name that are not ASCII letters or",
         "digits becomes one '_' (none at either end), then upper case; M_ is prefixed to a",
@@ -197,6 +217,9 @@ def to_c(table: dict, guard: str = "CALIB_PARAMETERS_H") -> str:
     ]
     lines = ["/*", *(_comment(f" * {a}" if a else " *") for a in about), " */",
              f"#ifndef {guard}", f"#define {guard}", "", "#include <GL/gl.h>", "",
+             *(["#ifndef GL_FRAMEBUFFER_SRGB",
+                f"#define GL_FRAMEBUFFER_SRGB {GL_FRAMEBUFFER_SRGB}", "#endif", ""]
+               if srgb else []),
              "#ifdef __GNUC__", "#define CALIB_MAYBE_UNUSED __attribute__((unused))", "#else",
              "#define CALIB_MAYBE_UNUSED", "#endif", "", *decls, "",
              "enum calib_material {", *_block([e + "," for e in enum[:-1]] + enum[-1:]), "};",

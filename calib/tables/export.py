@@ -131,6 +131,9 @@ def to_md(table: dict) -> str:
     out = [f"# Parameter table: `{src['scene']}`", "",
            f"- exported by calib {src['toolkit']} on {src['exported']}, view {src['view']}, "
            f"sha256 `{src['sha256']}`"]
+    if src.get("framebuffer_srgb"):
+        out.append("- linear light: drawn with GL_FRAMEBUFFER_SRGB on an sRGB-capable "
+                   "framebuffer (`[render] framebuffer_srgb = true`)")
     if fit is not None:
         out.append(f"- fit of `{fit.get('scene', '?')}` by calib {fit.get('toolkit', '?')} on "
                    f"{fit.get('date', '?')}: status {fit.get('status', '?')}, "

@@ -4,7 +4,9 @@
 fit); `load_table(path)` reads a TOML or JSON one back, numbers as float32. The document,
 `schema = 1`:
 
-    source      the exported scene file, its sha256, the view, toolkit version, date, shade model
+    source      the exported scene file, its sha256, the view, toolkit version, date, shade model,
+                framebuffer_srgb (GL_FRAMEBUFFER_SRGB on an sRGB-capable framebuffer; a table
+                without it is read as false)
     fit         only for a fitted scene (its `[fit]` table, calib.tables.record): the input
                 scene, the targets with their sha256, toolkit, date, solver status, steps,
                 loss, image_errors, and (since 0.2) the fit's options and provenance
@@ -55,7 +57,8 @@ def build_table(scene_path, view: int = 0) -> dict:
     table = {"schema": SCHEMA,
              "source": {"scene": str(path), "sha256": sha256(path), "view": view,
                         "toolkit": __version__, "exported": now(),
-                        "shade_model": scene.shade_model}}
+                        "shade_model": scene.shade_model,
+                        "framebuffer_srgb": scene.framebuffer_srgb}}
     if fit is not None:
         table["fit"] = {k: v for k, v in fit.items() if k != "parameters"}
     table["light_model"] = values(lighting.light_model, "light_model")

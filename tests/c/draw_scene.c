@@ -5,7 +5,7 @@
  * usage: draw_scene GEOMETRY.txt OUT.rgba    (compile with -I<folder of lighting.h>)
  *
  * GEOMETRY.txt, whitespace-separated, as the test writes it:
- *   width height smooth(1|0)
+ *   width height smooth(1|0) srgb(1|0)
  *   background r g b
  *   projection (16 numbers, column-major, for glLoadMatrixd)
  *   modelview  (16 numbers: the viewing matrix, gluLookAt's)
@@ -13,6 +13,11 @@
  *   P times: material mode count    material: enum calib_material value; mode 0 GL_TRIANGLES,
  *            count x (px py pz nx ny nz)                                   1 GL_POLYGON
  * OUT.rgba: width x height RGBA bytes, bottom row first (as OSMesa stores them).
+ *
+ * srgb 1: the scene has framebuffer_srgb, and the header's calib_apply_lights() enables
+ * GL_FRAMEBUFFER_SRGB. OSMesa's own buffer is not sRGB-capable, so the program draws into a
+ * framebuffer object with a GL_SRGB8_ALPHA8 color and a 24-bit depth renderbuffer (GL 3.0
+ * entry points through OSMesaGetProcAddress) and reads it back with glReadPixels.
  *
  * The GL state mirrors model/opengl.py: depth test GL_LESS against a cleared depth of 1,
  * GL_NORMALIZE, no culling, no dithering, client vertex arrays of doubles; the header's
@@ -44,10 +49,76 @@ static int fail(const char *what)
     return 1;
 }
 
+/* GL 3.0 framebuffer objects (the tokens, where <GL/gl.h> predates them) */
+#ifndef GL_FRAMEBUFFER
+#define GL_FRAMEBUFFER 0x8D40
+#endif
+#ifndef GL_RENDERBUFFER
+#define GL_RENDERBUFFER 0x8D41
+#endif
+#ifndef GL_COLOR_ATTACHMENT0
+#define GL_COLOR_ATTACHMENT0 0x8CE0
+#endif
+#ifndef GL_DEPTH_ATTACHMENT
+#define GL_DEPTH_ATTACHMENT 0x8D00
+#endif
+#ifndef GL_FRAMEBUFFER_COMPLETE
+#define GL_FRAMEBUFFER_COMPLETE 0x8CD5
+#endif
+#ifndef GL_SRGB8_ALPHA8
+#define GL_SRGB8_ALPHA8 0x8C43
+#endif
+#ifndef GL_DEPTH_COMPONENT24
+#define GL_DEPTH_COMPONENT24 0x81A6
+#endif
+#ifndef GL_FRAMEBUFFER_SRGB
+#define GL_FRAMEBUFFER_SRGB 0x8DB9
+#endif
+typedef void (GLAPIENTRY *gen_fn)(GLsizei, GLuint *);
+typedef void (GLAPIENTRY *bind_fn)(GLenum, GLuint);
+typedef void (GLAPIENTRY *storage_fn)(GLenum, GLenum, GLsizei, GLsizei);
+typedef void (GLAPIENTRY *attach_fn)(GLenum, GLenum, GLenum, GLuint);
+typedef GLenum (GLAPIENTRY *status_fn)(GLenum);
+
+/* An entry point, as the generic function pointer type that casts to any other */
+static void (*proc(const char *name))(void)
+{
+    return (void (*)(void)) OSMesaGetProcAddress(name);
+}
+
+/* Bind a framebuffer object with a GL_SRGB8_ALPHA8 color and a 24-bit depth renderbuffer of
+ * width x height; 0 where this OpenGL cannot make one. */
+static int bind_srgb_framebuffer(int width, int height)
+{
+    gen_fn gen_framebuffers = (gen_fn) proc("glGenFramebuffers");
+    bind_fn bind_framebuffer = (bind_fn) proc("glBindFramebuffer");
+    gen_fn gen_renderbuffers = (gen_fn) proc("glGenRenderbuffers");
+    bind_fn bind_renderbuffer = (bind_fn) proc("glBindRenderbuffer");
+    storage_fn storage = (storage_fn) proc("glRenderbufferStorage");
+    attach_fn attach = (attach_fn) proc("glFramebufferRenderbuffer");
+    status_fn status = (status_fn) proc("glCheckFramebufferStatus");
+    GLuint fbo, rb[2];
+
+    if (gen_framebuffers == NULL || bind_framebuffer == NULL || gen_renderbuffers == NULL
+        || bind_renderbuffer == NULL || storage == NULL || attach == NULL || status == NULL) {
+        return 0;
+    }
+    gen_framebuffers(1, &fbo);
+    bind_framebuffer(GL_FRAMEBUFFER, fbo);
+    gen_renderbuffers(2, rb);
+    bind_renderbuffer(GL_RENDERBUFFER, rb[0]);
+    storage(GL_RENDERBUFFER, GL_SRGB8_ALPHA8, width, height);
+    attach(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, rb[0]);
+    bind_renderbuffer(GL_RENDERBUFFER, rb[1]);
+    storage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, width, height);
+    attach(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, rb[1]);
+    return status(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
+}
+
 int main(int argc, char **argv)
 {
     FILE *in, *out;
-    int width, height, smooth, prims, vertices, p, k, j, first = 0, current = -1;
+    int width, height, smooth, srgb, prims, vertices, p, k, j, first = 0, current = -1;
     int *material, *mode, *count;
     double background[3], projection[16], modelview[16];
     double *positions, *normals, v[6];
@@ -62,7 +133,8 @@ int main(int argc, char **argv)
     if (in == NULL) {
         return fail("cannot open the geometry file");
     }
-    if (fscanf(in, "%d %d %d", &width, &height, &smooth) != 3 || width <= 0 || height <= 0
+    if (fscanf(in, "%d %d %d %d", &width, &height, &smooth, &srgb) != 4 || width <= 0
+        || height <= 0
         || !read_doubles(in, background, 3) || !read_doubles(in, projection, 16)
         || !read_doubles(in, modelview, 16) || fscanf(in, "%d %d", &prims, &vertices) != 2
         || prims < 0 || vertices < 0) {
@@ -99,6 +171,9 @@ int main(int argc, char **argv)
         || !OSMesaMakeCurrent(ctx, pixels, GL_UNSIGNED_BYTE, width, height)) {
         return fail("cannot create an OSMesa context");
     }
+    if (srgb && !bind_srgb_framebuffer(width, height)) {
+        return fail("cannot make an sRGB framebuffer object");
+    }
 
     glViewport(0, 0, width, height);
     glClearColor((GLclampf) background[0], (GLclampf) background[1],
@@ -131,6 +206,11 @@ int main(int argc, char **argv)
         glDrawArrays(mode[p] ? GL_POLYGON : GL_TRIANGLES, first, count[p]);
     }
     glFinish();
+    if (srgb) {
+        glDisable(GL_FRAMEBUFFER_SRGB);     /* read the stored (encoded) bytes as they are */
+        glPixelStorei(GL_PACK_ALIGNMENT, 1);
+        glReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, pixels);
+    }
 
     out = fopen(argv[2], "wb");
     if (out == NULL
