@@ -216,6 +216,22 @@ def test_table_round_trip_is_bit_exact(tmp_path, fmt):
 
 
 @pytest.mark.parametrize("fmt", ["toml", "json"])
+def test_framebuffer_srgb_round_trips(tmp_path, fmt):
+    """The table says whether the scene draws into an sRGB framebuffer, reads back so, and
+    writes the same header from the loaded table; a table without the key reads as false."""
+    text = SCENE.replace('shade_model = "smooth"\n',
+                         'shade_model = "smooth"\nframebuffer_srgb = true\n', 1)
+    for srgb, scene_text in ((True, text), (False, SCENE)):
+        table = load_table(export(_write_scene(tmp_path, scene_text, f"{srgb}.toml"), fmt,
+                                  tmp_path / f"table-{srgb}.{fmt}"))
+        assert table["source"]["framebuffer_srgb"] is srgb
+        assert ("glEnable(GL_FRAMEBUFFER_SRGB);" in dumps(table, "c")) is srgb
+        assert ("GL_FRAMEBUFFER_SRGB" in dumps(table, "md")) is srgb
+    del table["source"]["framebuffer_srgb"]            # a table written before the key
+    assert "GL_FRAMEBUFFER_SRGB" not in dumps(table, "c")
+
+
+@pytest.mark.parametrize("fmt", ["toml", "json"])
 def test_loaded_table_writes_every_format_as_the_original(tmp_path, fmt):
     """A table read back converts to any format exactly as the table it was written from."""
     table = build_table(_write_scene(tmp_path))

@@ -29,6 +29,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from model.framebuffer import srgb_encode
+
 __all__ = [
     "CCS_D65", "D65", "MATRIX_sRGB_TO_XYZ", "srgb_to_linear", "linear_to_srgb", "srgb_to_xyz",
     "xyz_to_lab", "srgb_to_lab", "delta_e_2000", "delta_e_2000_srgb",
@@ -83,10 +85,7 @@ def linear_to_srgb(c) -> jax.Array:
 
     V = 12.92 L for L <= 0.0031308, else 1.055 L^(1/2.4) - 0.055.
     """
-    c = _float(c)
-    hi = c > 0.0031308
-    safe = jnp.where(hi, c, 1.0)
-    return jnp.where(hi, 1.055 * safe ** (1.0 / 2.4) - 0.055, 12.92 * c)
+    return srgb_encode(_float(c))        # what an sRGB framebuffer writes (model.framebuffer)
 
 
 def srgb_to_xyz(c) -> jax.Array:
