@@ -5,9 +5,9 @@ round(255 c), and the display shows those values, so fixed-function lighting com
 values. With GL_FRAMEBUFFER_SRGB enabled (GL 3.0, ARB_framebuffer_sRGB) and an sRGB-capable
 color buffer, c is taken as linear light and encoded with the sRGB transfer function as it is
 written (`srgb_encode`), and the buffer holds round(255 sRGB(c)): lighting in linear light.
-The clear color is encoded the same way (GL 4.6, 17.4.3; in Mesa the state tracker draws and
-clears through the sRGB view of the buffer while the enable is on), so `cleared` encodes the
-background too. Where the enable is off, or the buffer is not sRGB-capable, nothing changes.
+The clear color is encoded the same way, as Mesa does it (its state tracker draws and clears
+through the buffer's sRGB view while the enable is on: a clear color of (0.2, 0.002, 0.6) is
+stored as 124/7/203), so `cleared` encodes the background too. Where the enable is off, or the buffer is not sRGB-capable, nothing changes.
 
     values = written(colors, srgb)          # (..., 3) what the buffer stores, before rounding
     clear  = cleared(background, srgb)      # (r, g, b) of pixels no fragment covers

@@ -57,9 +57,10 @@ def test_matches_mesa_drawing_into_an_srgb_framebuffer(name, gl, tmp_path):
 
 def test_a_lit_diffuse_writes_the_encoded_values(gl, tmp_path):
     """A quad facing a directional light, no ambient: its color is its diffuse (0.5, 0.2,
-    0.05). Mesa writes 187/124/63 with GL_FRAMEBUFFER_SRGB, 128/51/13 without, and so does the
-    model but for 187: sRGB(0.5) is 187.52/255, which llvmpipe's approximation of the curve
-    rounds down."""
+    0.05), and the buffer holds round(255 sRGB(c)) = 188/124/63 with GL_FRAMEBUFFER_SRGB (the
+    curve evaluated here), 128/51/13 without. The model writes exactly that; Mesa 22.3 writes
+    187 for the red: sRGB(0.5) is 187.52/255, which llvmpipe's approximation of the curve
+    puts just below the half."""
     quad = ("v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvn 0 0 1\n"
             "f 1//1 2//1 3//1\nf 1//1 3//1 4//1\n")
     (tmp_path / "quad.obj").write_text(quad)
@@ -70,11 +71,15 @@ def test_a_lit_diffuse_writes_the_encoded_values(gl, tmp_path):
            "materials": {"m": {"ambient": [0, 0, 0, 1], "diffuse": [0.5, 0.2, 0.05, 1]}},
            "lights": [{"position": [0, 0, 1, 0], "frame": "eye"}],
            "objects": [{"mesh": "quad.obj", "material": "m"}]}
-    for srgb, want, model_want in ((True, (187, 124, 63), (188, 124, 63)),
-                                   (False, (128, 51, 13), (128, 51, 13))):
+    c = np.array([0.5, 0.2, 0.05])
+    encoded = np.rint(255 * (1.055 * c ** (1 / 2.4) - 0.055)).astype(int)
+    assert list(encoded) == [188, 124, 63]
+    for srgb, want in ((True, encoded), (False, np.rint(255 * c).astype(int))):
         scene = _scene({**doc, "render": {"framebuffer_srgb": srgb}}, tmp_path)
-        assert np.all(gl(scene) == want), (srgb, gl(scene)[4, 4])
-        assert np.all(to_uint8(render(scene)) == model_want), (srgb, to_uint8(render(scene))[4, 4])
+        ours, mesa = to_uint8(render(scene)).astype(int), gl(scene).astype(int)
+        assert np.all(ours == want), (srgb, ours[4, 4])
+        assert np.all(np.abs(mesa - want) <= 1), (srgb, mesa[4, 4])
+        assert np.all(mesa[..., 1:] == want[1:]) and (srgb or np.all(mesa == want))
 
 
 def test_the_default_is_off_and_leaves_frames_unchanged(gl, tmp_path):
