@@ -45,6 +45,7 @@ class LightKey(NamedTuple):
     spot: bool         # cutoff != 180
     attenuated: bool   # attenuation != (1, 0, 0)
     specular: bool     # light and some material specular non-zero
+    eye: bool = False  # frame "eye": position and direction taken as they are, not by the modelview
 
 
 class LightingKey(NamedTuple):
@@ -77,7 +78,8 @@ def lighting_key(lighting: Lighting, generic: frozenset[tuple[int, str]] = froze
             spot="spot" in g or float(light.spot_cutoff) != 180.0,
             attenuated=not directional and ("attenuated" in g or not np.array_equal(att, [1, 0, 0])),
             specular="specular" in g or (any_material_specular and
-                                         bool(np.any(np.asarray(light.specular)[:3] != 0)))))
+                                         bool(np.any(np.asarray(light.specular)[:3] != 0))),
+            eye=light.frame == "eye"))
     return LightingKey(tuple(keys), lighting.light_model.local_viewer, lighting.light_model.two_side)
 
 
@@ -85,7 +87,7 @@ def generic_key(lighting: Lighting) -> LightingKey:
     """The unspecialized key: every enabled light runs the spot, attenuation and highlight code."""
     keys = tuple(None if not l.enabled else LightKey(
         directional=(d := float(np.asarray(l.position)[3]) == 0.0), spot=True,
-        attenuated=not d, specular=True) for l in lighting.lights)
+        attenuated=not d, specular=True, eye=l.frame == "eye") for l in lighting.lights)
     return LightingKey(keys, lighting.light_model.local_viewer, lighting.light_model.two_side)
 
 

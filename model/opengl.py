@@ -3,8 +3,11 @@
 `GLRenderer(width, height).render(scene, view, lighting)` draws `scene.mesh` with the GL state
 that docs/opengl.md describes and returns the (H, W, 3) uint8 image, row 0 at the top. The mesh
 is turned once into de-indexed client vertex arrays (positions, normals (N, 3) float64, in draw
-order) plus a list of draw calls per material run; each render only loads lighting, materials
-and matrices and replays the draw calls, so re-rendering with changed constants is cheap.
+order) plus a list of draw calls per run of one material and one object; each render only
+loads lighting, materials and matrices and replays the draw calls, so re-rendering with changed
+constants is cheap. A view's own lights are in `scene.lighting_for(view)`; a view's own object
+transforms (model.perview) are GL's: the object's runs are drawn with the viewing matrix times
+the transform (glMultMatrix) as the modelview, the mesh itself as the scene file places it.
 
 Primitives: consecutive triangles of one `mesh.face` with `provoking == 0` are one GL_POLYGON
 (vertices t[first][0], t[first][1], then t[k][2] for each of its triangles: the fan GL draws);
@@ -18,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .perview import object_of_vertex
 from .state import MAX_LIGHTS, Lighting, Material, validate
 
 _GL = None  # (OpenGL.GL, OpenGL.osmesa, OpenGL.arrays) once imported
@@ -46,24 +50,29 @@ def _f32(x) -> np.ndarray:
 @dataclass(frozen=True)
 class _Geometry:
     """A mesh ready to draw. positions, normals (N, 3) float64 in draw order; runs: one
-    (material index, calls) per run of consecutive primitives of one material, calls a list of
-    (mode, firsts (P,) int32, counts (P,) int32) drawn in order."""
+    (material index, object index, calls) per run of consecutive primitives of one material
+    and one object, calls a list of (mode, firsts (P,) int32, counts (P,) int32) drawn in
+    order."""
 
     positions: np.ndarray
     normals: np.ndarray
     runs: tuple
 
 
-def _build_geometry(mesh, GL) -> _Geometry:
+def _build_geometry(mesh, GL, offsets: tuple[int, ...] = ()) -> _Geometry:
+    """offsets: where each object's vertices start in the mesh (Scene.object_vertices); ()
+    for one object."""
     tri = np.asarray(mesh.triangles, np.int64).reshape(-1, 3)
     t = len(tri)
     poly = np.asarray(mesh.provoking).reshape(-1) == 0
     face = np.asarray(mesh.face).reshape(-1)
     mat = np.asarray(mesh.material)[tri[:, 0]] if t else np.zeros(0, np.int64)
+    obj = object_of_vertex(offsets, tri[:, 0]) if offsets else np.zeros(t, np.int64)
     # A triangle starts a primitive unless it continues the polygon of the triangle before it.
     cont = np.zeros(t, bool)
     if t > 1:
-        cont[1:] = poly[1:] & poly[:-1] & (face[1:] == face[:-1]) & (mat[1:] == mat[:-1])
+        cont[1:] = (poly[1:] & poly[:-1] & (face[1:] == face[:-1]) & (mat[1:] == mat[:-1])
+                    & (obj[1:] == obj[:-1]))
     start = ~cont
     emit = np.ones((t, 3), bool)
     emit[cont, :2] = False                      # a continuing fan triangle adds only t[k][2]
@@ -74,12 +83,12 @@ def _build_geometry(mesh, GL) -> _Geometry:
     firsts = vstart[prim_tri]
     counts = np.diff(np.append(firsts, len(order)))
     kind = poly[prim_tri]                       # True: GL_POLYGON, False: GL_TRIANGLES
-    pmat = mat[prim_tri]
+    pmat, pobj = mat[prim_tri], obj[prim_tri]
     runs = []
     p = 0
     while p < len(prim_tri):                    # split into material runs, then draw calls
         q = p
-        while q < len(prim_tri) and pmat[q] == pmat[p]:
+        while q < len(prim_tri) and pmat[q] == pmat[p] and pobj[q] == pobj[p]:
             q += 1
         calls, a = [], p
         while a < q:
@@ -93,7 +102,7 @@ def _build_geometry(mesh, GL) -> _Geometry:
                 calls.append((GL.GL_TRIANGLES, firsts[a:a + 1].astype(np.int32),
                               np.array([counts[a:b].sum()], np.int32)))
             a = b
-        runs.append((int(pmat[p]), tuple(calls)))
+        runs.append((int(pmat[p]), int(pobj[p]), tuple(calls)))
         p = q
     pos = np.ascontiguousarray(np.asarray(mesh.positions, np.float64)[order])
     nrm = np.ascontiguousarray(np.asarray(mesh.normals, np.float64)[order])
@@ -109,6 +118,7 @@ class GLRenderer:
         self._ctx = None
         self._buf = None
         self._mesh = None
+        self._offsets: tuple[int, ...] = ()
         self._geom: _Geometry | None = None
 
     def _make_current(self):
@@ -199,9 +209,13 @@ class GLRenderer:
         proj = np.ascontiguousarray(np.asarray(cam.projection, np.float64).T)
         mv = np.ascontiguousarray(np.asarray(cam.modelview, np.float64).T)
 
+        offsets = tuple(getattr(scene, "object_vertices", ()))
+        moves = scene.views[view].objects
+
         GL = self._make_current()
-        if self._mesh is not mesh:
-            self._geom, self._mesh = _build_geometry(mesh, GL), mesh
+        if self._mesh is not mesh or self._offsets != offsets:
+            self._geom, self._mesh = _build_geometry(mesh, GL, offsets), mesh
+            self._offsets = offsets
         geom = self._geom
         GL.glViewport(0, 0, self.width, self.height)
         GL.glClearColor(*(float(c) for c in scene.background[:3]), 1.0)
@@ -225,7 +239,14 @@ class GLRenderer:
             GL.glEnableClientState(GL.GL_NORMAL_ARRAY)
             GL.glVertexPointer(3, GL.GL_DOUBLE, 0, geom.positions)
             GL.glNormalPointer(GL.GL_DOUBLE, 0, geom.normals)
-            for mat_index, calls in geom.runs:
+            moved = None                        # the object transform now on the modelview
+            for mat_index, obj, calls in geom.runs:
+                move = moves[obj] if obj < len(moves) else None
+                if move is not moved:           # the viewing matrix, times the view's move
+                    GL.glLoadMatrixd(mv)
+                    if move is not None:
+                        GL.glMultMatrixd(np.ascontiguousarray(np.asarray(move, np.float64).T))
+                    moved = move
                 self._set_material(GL, lighting.materials[names[mat_index]])
                 for mode, firsts, counts in calls:
                     if len(firsts) == 1:

@@ -48,10 +48,11 @@ class ViewGeometry(eqx.Module):
 
 
 def prepare(scene: Scene, view: int = 0) -> ViewGeometry:
-    """Rasterize view `view` of `scene` once and keep only what its lighting reads
-    (model.budget.BudgetError first when that would need more memory than there is)."""
+    """Rasterize view `view` of `scene` (its own geometry, `Scene.mesh_for`) once and keep only
+    what its lighting reads (model.budget.BudgetError first when that would need more memory
+    than there is)."""
     cam = scene.views[view].camera
-    mesh = scene.mesh
+    mesh = scene.mesh_for(view)
     check_view(scene.width, scene.height, len(mesh.triangles), "render", where=scene.path)
     clip = clip_coordinates(cam.projection, cam.modelview, mesh.positions)
     frags = rasterize(clip, mesh.triangles, scene.width, scene.height)

@@ -17,10 +17,12 @@ import numpy as np
 from .camera import Camera, CameraError
 from .fields import FIELDS, MAX_LIGHTS
 from .mesh import Mesh, MeshError, merge
-from .objects import OBJECT_KEYS, ObjectError, load_object
+from .objects import OBJECT_KEYS, PLACEMENT_KEYS, ObjectError, load_object, placement
+from .perview import view_light, view_lights, view_mesh
 from .presets import PresetError, preset
 from .rig import RIG_LIGHTS, Rig
-from .state import Light, Lighting, LightModel, Material, StateError, validate
+from .state import (Light, Lighting, LightModel, Material, StateError, check_all, leaves,
+                    validate)
 
 ENCODINGS = ("display", "linear")
 
@@ -30,7 +32,9 @@ class View:
     """One image to render or fit: a camera, and optionally a target image, a mask, a weight;
     `encoding` of the target ("display": compared as is; "linear": scene-referred radiance,
     compared as sRGB(exposure · target)), its `exposure`, and whether it is held out of the fit
-    (`holdout`: only evaluated)."""
+    (`holdout`: only evaluated). `lights`: per [[lights]] entry (possibly fewer), the fields
+    this view sets for it (name -> model leaf or switch; model.perview); `objects`: per
+    [[objects]] entry (possibly fewer), its (4, 4) transform in this view or None."""
 
     camera: Camera
     target: Path | None = None
@@ -39,12 +43,15 @@ class View:
     encoding: str = "display"
     exposure: float = 1.0
     holdout: bool = False
+    lights: tuple[dict, ...] = ()
+    objects: tuple[np.ndarray | None, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
 class Scene:
     """Everything a render needs. With a `rig`, its five lights are GL_LIGHT0..4 of every view
-    and `lighting.lights` follow them (GL_LIGHT5..)."""
+    and `lighting.lights` follow them (GL_LIGHT5..). `object_vertices`: where each object's
+    vertices start in `mesh` (one more entry than objects: the end), for per-view transforms."""
 
     width: int
     height: int
@@ -56,6 +63,7 @@ class Scene:
     rig: Rig | None = None
     path: Path | None = None
     meshes: tuple[Path, ...] = ()
+    object_vertices: tuple[int, ...] = ()
 
     @property
     def inputs(self) -> tuple[Path, ...]:
@@ -69,9 +77,16 @@ class Scene:
         return RIG_LIGHTS if self.rig is not None else 0
 
     def lighting_for(self, view: int = 0) -> Lighting:
-        """The lighting of view `view`, rig lights placed for its camera."""
-        cam = self.views[view].camera
-        return resolve_lighting(self.lighting, self.rig, cam.eye, cam.center)
+        """The lighting of view `view`: the scene's lights with the view's own keys (its
+        `lights`), the rig's lights placed for its camera."""
+        v = self.views[view]
+        own = Lighting(view_lights(self.lighting.lights, v.lights), self.lighting.materials,
+                       self.lighting.light_model) if v.lights else self.lighting
+        return resolve_lighting(own, self.rig, v.camera.eye, v.camera.center)
+
+    def mesh_for(self, view: int = 0) -> Mesh:
+        """The geometry of view `view`: `mesh` with the view's own object transforms."""
+        return view_mesh(self.mesh, self.object_vertices, self.views[view].objects)
 
     def with_materials(self, materials: dict[str, Material]) -> "Scene":
         """The same scene with other materials (by name)."""
@@ -120,7 +135,8 @@ SCHEMA = {
     "rig": {"preset": str, **_gl_schema("rig")},
     "object": OBJECT_KEYS,
     "view": {**_CAMERA, "target": str, "mask": str, "weight": float, "encoding": ENCODINGS,
-             "exposure": float, "holdout": bool},
+             "exposure": float, "holdout": bool, "lights": list, "objects": list},
+    "view_object": PLACEMENT_KEYS,
 }
 TOP = {"viewport": dict, "camera": dict, "light_model": dict, "render": dict, "lights": list,
        "materials": dict, "rig": dict, "objects": list, "views": list,
@@ -258,7 +274,7 @@ def loads_scene(text: str, base: Path = Path("."), name: str = "<scene>") -> Sce
     except StateError as e:
         raise SceneError(str(e)) from None
     objects = _top(doc, "objects", name)
-    mesh = _mesh(objects, base, name, tuple(materials))
+    mesh, offsets = _mesh(objects, base, name, tuple(materials))
     obj_files = tuple(base / t["mesh"] for t in objects
                       if isinstance(t.get("mesh"), str) and t["mesh"].lower().endswith(".obj"))
     views = []
@@ -267,6 +283,10 @@ def loads_scene(text: str, base: Path = Path("."), name: str = "<scene>") -> Sce
         v = read_table(t, "view", where)
         files = {k: base / v.pop(k) for k in ("target", "mask") if k in v}
         extra = {k: v.pop(k) for k in ("weight", "encoding", "exposure", "holdout") if k in v}
+        if "lights" in v:
+            extra["lights"] = _view_lights(v.pop("lights"), lights, first, where)
+        if "objects" in v:
+            extra["objects"] = _view_objects(v.pop("objects"), len(objects), where)
         for k in ("weight", "exposure"):
             if k in extra and not extra[k] > 0:
                 raise SceneError(f"{where}.{k} = {extra[k]}: must be > 0")
@@ -279,11 +299,55 @@ def loads_scene(text: str, base: Path = Path("."), name: str = "<scene>") -> Sce
     if not views:
         views = [View(_camera(cam, width, height, f"{name}: camera"))]
     return Scene(width, height, lighting, mesh, tuple(views), rnd.get("shade_model", "smooth"),
-                 tuple(rnd.get("background", (0.0, 0.0, 0.0))), rig, None, obj_files)
+                 tuple(rnd.get("background", (0.0, 0.0, 0.0))), rig, None, obj_files, offsets)
 
 
-def _mesh(objects: list, base: Path, name: str, materials: tuple[str, ...]) -> Mesh:
-    """The scene's objects, in draw order, as one Mesh over the defined materials."""
+def _entries(values: list, count: int, what: str, where: str) -> None:
+    """A view's `lights` or `objects` list: at most `count` tables (one per scene entry)."""
+    if len(values) > count:
+        raise SceneError(f"{where}.{what}[{count}]: the scene has {count} [[{what}]] "
+                         f"entr{'y' if count == 1 else 'ies'}, so a view's {what} list has at "
+                         f"most {count} (entry k changes the scene's k-th [[{what}]] entry; "
+                         "{} leaves one as it is)")
+
+
+def _view_lights(values: list, lights: tuple[Light, ...], first: int, where: str) -> tuple:
+    """The view's own keys of each [[lights]] entry (model.perview), checked like GL's."""
+    if len(values) > len(lights) and first:
+        raise SceneError(f"{where}.lights[{len(values) - 1}]: the scene has {len(lights)} "
+                         f"[[lights]] entries after the rig's {first} lights; a view's lights "
+                         "list addresses the [[lights]] entries only (entry k is GL_LIGHT"
+                         f"{first} + k), the rig's lights are placed for each view already")
+    _entries(values, len(lights), "lights", where)
+    out = []
+    for k, t in enumerate(values):
+        at = f"{where}.lights[{k}]"
+        own = leaves("light", read_table(t, "light", at), first + k, fill=False)
+        try:
+            check_all(view_light(lights[k], own), "light", at)
+        except StateError as e:
+            raise SceneError(str(e)) from None
+        out.append(own)
+    return tuple(out)
+
+
+def _view_objects(values: list, count: int, where: str) -> tuple:
+    """The view's own transform of each [[objects]] entry ((4, 4) or None)."""
+    _entries(values, count, "objects", where)
+    out = []
+    for k, t in enumerate(values):
+        at = f"{where}.objects[{k}]"
+        v = read_table(t, "view_object", at)
+        try:
+            out.append(placement(v.get("rotate"), v.get("translate")) if v else None)
+        except ObjectError as e:
+            raise SceneError(f"{at}.{e}") from None
+    return tuple(out)
+
+
+def _mesh(objects: list, base: Path, name: str, materials: tuple[str, ...]) -> tuple:
+    """The scene's objects, in draw order, as one Mesh over the defined materials, and where
+    each object's vertices start in it (and the end)."""
     if not objects:
         raise SceneError(f"{name}: objects: at least one [[objects]] entry is needed")
     meshes = []
@@ -302,7 +366,8 @@ def _mesh(objects: list, base: Path, name: str, materials: tuple[str, ...]) -> M
             raise SceneError(f"{where} uses material(s) {missing} that [materials] does not "
                              f"define; defined: {list(materials)}")
         meshes.append(m)
-    return merge(meshes, materials)
+    return merge(meshes, materials), tuple(int(x) for x in
+                                           np.cumsum([0] + [len(m.positions) for m in meshes]))
 
 
 def load_scene(path) -> Scene:

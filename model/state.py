@@ -32,15 +32,18 @@ def _f(x, shape=()) -> jax.Array:
     return a
 
 
-def leaves(kind: str, values: dict, index: int = 0) -> dict:
-    """The model leaves of `kind` from keyword `values`, OpenGL's defaults for the rest:
-    float32 arrays of the field's size for numbers, bools and strings as they are."""
+def leaves(kind: str, values: dict, index: int = 0, fill: bool = True) -> dict:
+    """The model leaves of `kind` from keyword `values`, OpenGL's defaults for the rest
+    (`fill=False`: only the given ones): float32 arrays of the field's size for numbers,
+    bools and strings as they are."""
     known = names(kind)
     bad = sorted(set(values) - set(known))
     if bad:
         raise StateError(f"{kind} has no field(s) {', '.join(bad)}; its fields: {', '.join(known)}")
     out = {}
     for f in FIELDS[kind]:
+        if not fill and f.name not in values:
+            continue
         v = values.get(f.name, f.default_for(index))
         if not f.numeric:
             v = bool(v) if f.components == "bool" else str(v)

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .params import Params
+from .params import Params, view_lights
 from .targets import FitError
 
 _ATTENUATION = ("constant_attenuation", "linear_attenuation", "quadratic_attenuation")
@@ -35,26 +35,33 @@ def _zero(color) -> bool:
     return not np.any(np.asarray(color)[:3])
 
 
-def _light_factors(state, free, k: int):
-    """(label, value, free) per colour field of GL light k and whether its whole contribution
-    can vanish through a free attenuation."""
+def _light_factors(state, free, k: int, view: int):
+    """(label, value, free) per colour field of GL light k in view `view` and whether its
+    whole contribution can vanish through a free attenuation (the scene's value or the
+    view's own)."""
     if k < state.first_light:                    # one of the rig's five
         rig = state.rig
         colors = {n: (f"rig.{n}", getattr(rig, n), ("rig", None, n, False) in free)
                   for n in ("ambient", "diffuse", "specular")}
         return colors, ("rig", None, "attenuation", False) in free
-    light = state.lighting.lights[k - state.first_light]
-    colors = {n: (f"lights[{k}].{n}", getattr(light, n), ("light", k, n, False) in free)
+    j = k - state.first_light
+    light = view_lights(state, view)[j]
+    own = state.views[view].lights[j] if state.views else {}
+    mine = lambda n: n in own or ("view_light", (view, j), n, False) in free
+    is_free = lambda n: ("view_light", (view, j), n, False) in free or \
+        (not mine(n) and ("light", k, n, False) in free)
+    label = lambda n: f"views[{view}].lights[{j}].{n}" if mine(n) else f"lights[{k}].{n}"
+    colors = {n: (label(n), getattr(light, n), is_free(n))
               for n in ("ambient", "diffuse", "specular")}
-    return colors, any(("light", k, a, False) in free for a in _ATTENUATION)
+    return colors, any(is_free(a) for a in _ATTENUATION)
 
 
-def collapsing_terms(state, params: Params, materials) -> list[str] | None:
-    """The free paths through which every lighting term of `materials` (names) can vanish,
-    or None where some term is held away from zero (the frame cannot go black)."""
+def collapsing_terms(state, params: Params, materials, view: int = 0) -> list[str] | None:
+    """The free paths through which every lighting term of `materials` (names) can vanish in
+    view `view`, or None where some term is held away from zero (the frame cannot go black)."""
     free, lm = _free_fields(params), state.lighting.light_model
     enabled = list(range(state.first_light if state.rig is not None else 0)) + \
-        [state.first_light + j for j, l in enumerate(state.lighting.lights) if l.enabled]
+        [state.first_light + j for j, l in enumerate(view_lights(state, view)) if l.enabled]
     through = set()
 
     def vanishes(factors) -> bool:
@@ -78,7 +85,7 @@ def collapsing_terms(state, params: Params, materials) -> list[str] | None:
                      [("light_model.ambient", lm.ambient,
                        ("light_model", None, "ambient", False) in free), own["ambient"]]]
             for k in enabled:
-                colors, attenuated = _light_factors(state, free, k)
+                colors, attenuated = _light_factors(state, free, k, view)
                 if attenuated:
                     through.add(f"the attenuation of light {k}")
                     continue
@@ -96,7 +103,7 @@ def check_exposure_gauge(scene, state, params: Params, view_materials: dict) -> 
     for i in exposed:
         if i not in view_materials:
             continue
-        through = collapsing_terms(state, params, view_materials[i])
+        through = collapsing_terms(state, params, view_materials[i], i)
         if through is None:
             continue
         shown = ", ".join(through) if through else "held zero colors"

@@ -27,8 +27,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from model.fields import FIELDS
+from model.lighting import LightingKey
+from model.perview import view_light
 from model.rig import Rig
-from model.state import Lighting, leaves
+from model.state import Light, Lighting, leaves
 
 from .paths import ParamPath, Pattern
 
@@ -40,14 +42,27 @@ class ParamError(ValueError):
     """A parameter pattern that matches nothing, or a tie of values that cannot be shared."""
 
 
+SWITCHES = ("enabled", "frame")  # a light's keys that decide code, not values
+
+
 class ViewState(eqx.Module):
-    """What a fit can change about one view: its target's exposure ()."""
+    """What a fit can change about one view: its target's exposure (), and per [[lights]]
+    entry the values the view sets for it (field name -> leaf; `{}`: the scene's); `switches`:
+    per entry the view's own `enabled` and `frame` ((name, value) pairs, static)."""
 
     exposure: jax.Array
+    lights: tuple[dict, ...] = ()
+    switches: tuple[tuple, ...] = eqx.field(static=True, default=())
 
     @staticmethod
-    def make(**values) -> "ViewState":
-        return ViewState(**leaves("view", values))
+    def make(lights: tuple[dict, ...] = (), **values) -> "ViewState":
+        """From a view's exposure and its own light keys (model.scene.View.lights: numbers
+        and switches, per entry)."""
+        return ViewState(**leaves("view", values),
+                         lights=tuple({k: v for k, v in own.items() if k not in SWITCHES}
+                                      for own in lights),
+                         switches=tuple(tuple((k, own[k]) for k in SWITCHES if k in own)
+                                        for own in lights))
 
 
 class State(eqx.Module):
@@ -66,8 +81,43 @@ def make_state(scene) -> State:
     if rig is not None and rig.attenuation is None:  # materialize the rule so it can be freed
         rig = eqx.tree_at(lambda r: r.attenuation, rig, rig.atten(),
                           is_leaf=lambda x: x is None)
-    views = tuple(ViewState.make(exposure=v.exposure) for v in scene.views)
+    n = len(scene.lighting.lights)
+    views = tuple(ViewState.make(v.lights + ({},) * (n - len(v.lights)), exposure=v.exposure)
+                  for v in scene.views)
     return State(scene.lighting, rig, views, scene.first_light)
+
+
+def _per_view(state: State) -> bool:
+    """Whether some view of `state` has a light value of its own."""
+    return any(own for v in state.views for own in v.lights)
+
+
+def view_lights(state: State, index: int) -> tuple[Light, ...]:
+    """The [[lights]] of view `index` (an int) of `state`: its own values and switches where it
+    has them, the scene's elsewhere."""
+    v = state.views[index] if state.views else ViewState.make(exposure=1.0)
+    return tuple(view_light(light, {**(v.lights[k] if k < len(v.lights) else {}),
+                                    **dict(v.switches[k] if k < len(v.switches) else ())})
+                 for k, light in enumerate(state.lighting.lights))
+
+
+def batch_lights(state: State, index, key: LightingKey) -> tuple[Light, ...]:
+    """The [[lights]] of the view at `index` (traced: a view of a batch of views that share
+    `key`, their LightingKey, which holds their switches): per value some view sets, the
+    views' values stacked and taken at `index`."""
+    out = []
+    for k, light in enumerate(state.lighting.lights):
+        lk = key.lights[state.first_light + k]
+        own = {"enabled": lk is not None}
+        if lk is not None:
+            own["frame"] = "eye" if lk.eye else "world"
+        if _per_view(state):
+            for name in _fields("light"):
+                if any(name in v.lights[k] for v in state.views):
+                    own[name] = jnp.stack([v.lights[k].get(name, getattr(light, name))
+                                           for v in state.views])[index]
+        out.append(view_light(light, own))
+    return tuple(out)
 
 
 def _fields(kind: str) -> list[str]:
@@ -87,7 +137,15 @@ def all_paths(state: State) -> list[ParamPath]:
         out += [ParamPath("rig", None, f) for f in _fields("rig")]
     for i, _ in enumerate(state.views):
         out += [ParamPath("view", i, f) for f in _fields("view")]
+    for i, _ in enumerate(state.views):
+        for k, _ in enumerate(state.lighting.lights):
+            out += [ParamPath("view_light", (i, k), f) for f in _fields("light")]
     return out
+
+
+def view_of(p: ParamPath) -> int | None:
+    """The view a value belongs to (its exposure, its own light value), or None."""
+    return p.owner if p.kind == "view" else p.owner[0] if p.kind == "view_light" else None
 
 
 def match(state: State, pattern: str) -> list[ParamPath]:
@@ -199,8 +257,9 @@ class Params:
                                for g, s in self.slices()])
 
     def state(self, values: jax.Array, base: State | None = None) -> State:
-        """`base` (default: the starting state) with the physical `values` (n,) in place."""
-        base = self.base if base is None else base
+        """`base` (default: the starting state) with the physical `values` (n,) in place (a
+        view's own light value where the view had none becomes its own)."""
+        base = _owning(self.base if base is None else base, self.groups)
         wheres, leaves_ = [], []
         for g, s in self.slices():
             for p in g.paths:
@@ -228,6 +287,22 @@ class Params:
         return [bounds_of(g.bound) for g in self.groups for _ in range(g.size)]
 
 
+def _owning(state: State, groups) -> State:
+    """`state` with every view light value of `groups` among its view's own values (the value
+    the view shows, the scene's, where it had none)."""
+    missing = [p for g in groups for p in g.paths
+               if p.kind == "view_light" and p.name not in p.owner_of(state)]
+    if not missing:
+        return state
+    views = list(state.views)
+    for p in missing:
+        i, k = p.owner
+        lights = list(views[i].lights)
+        lights[k] = {**lights[k], p.name: p.get(state)}
+        views[i] = eqx.tree_at(lambda v: v.lights, views[i], tuple(lights))
+    return eqx.tree_at(lambda s: s.views, state, tuple(views))
+
+
 def select(state: State, free: list[str], tie: list[str] = (),
            held: frozenset = frozenset()) -> Params:
     """Free every path matching a `free` pattern; each `tie` pattern's matches share one value.
@@ -246,7 +321,7 @@ def select(state: State, free: list[str], tie: list[str] = (),
                 raise ParamError(f"{p} is tied by two --tie patterns")
             tied[p] = group
     chosen = list(dict.fromkeys(p for pattern in free for p in match(state, pattern)
-                                if not (p.kind == "view" and p.owner in held)))
+                                if view_of(p) not in held))
     chosen += [p for group in dict.fromkeys(tied.values()) for p in group if p not in chosen]
     groups, seen = [], set()
     for p in chosen:

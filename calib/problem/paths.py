@@ -5,8 +5,12 @@
     light_model.FIELD        (glLightModel)
     rig.FIELD                (the thesis' five-light rig)
     views[N].FIELD           (a view of the scene file; its target's `exposure`)
+    views[N].lights[K].FIELD (view N's own value of the scene's K-th [[lights]] entry: K
+                              counts [[lights]] entries, GL_LIGHT<first + K> with a rig)
 
-FIELD is a numeric field of model.fields. A pattern is a path in which `*` stands for one or
+FIELD is a numeric field of model.fields. A view that does not set a light's FIELD shows the
+scene's value (`lights[N].FIELD` moves it there); freeing `views[N].lights[K].FIELD` gives
+the view a value of its own, starting from the one it shows. A pattern is a path in which `*` stands for one or
 more characters of one name or index, never a '.', '[' or ']' (`materials.*.diffuse`,
 `lights[*].specular`, `materials.st*.shininess`); a run of stars is one star, so `**` means
 the same as `*`. Matching is segment by segment, without backtracking, in time linear in the
@@ -28,6 +32,7 @@ from model.fields import FIELDS, Field, field
 
 KINDS = {"materials": "material", "lights": "light", "light_model": "light_model",
          "rig": "rig", "views": "view"}
+FIELD_KIND = {"view_light": "light"}  # a kind whose fields are another kind's
 _SEPARATORS = re.compile(r"([.\[\]])")
 
 
@@ -36,30 +41,34 @@ class PathError(ValueError):
 
 
 FORMS = ("materials.NAME.FIELD", "materials.NAME.back.FIELD", "lights[N].FIELD",
-         "light_model.FIELD", "rig.FIELD", "views[N].FIELD")
+         "light_model.FIELD", "rig.FIELD", "views[N].FIELD", "views[N].lights[K].FIELD")
 
 
 @dataclass(frozen=True)
 class ParamPath:
-    """One value: `kind` ("material", "light", "light_model", "rig", "view"), `owner` (the
-    material name, or the GL light index or view index; None for the light model and rig),
-    `back` (a material's back face) and the field `name`."""
+    """One value: `kind` ("material", "light", "light_model", "rig", "view", "view_light"),
+    `owner` (the material name, or the GL light index or view index, or (view index, [[lights]]
+    entry) of a view's own light value; None for the light model and rig), `back` (a
+    material's back face) and the field `name`."""
 
     kind: str
-    owner: str | int | None
+    owner: str | int | tuple[int, int] | None
     name: str
     back: bool = False
 
     def __post_init__(self) -> None:
-        f = field(self.kind, self.name) if self.name in (g.name for g in FIELDS[self.kind]) \
-            else None
+        kind = FIELD_KIND.get(self.kind, self.kind)
+        f = field(kind, self.name) if self.name in (g.name for g in FIELDS[kind]) else None
         if f is None or not f.numeric:
-            valid = ", ".join(g.name for g in FIELDS[self.kind] if g.numeric)
-            raise PathError(f"{self.kind} has no numeric field {self.name!r}; valid: {valid}")
+            valid = ", ".join(g.name for g in FIELDS[kind] if g.numeric)
+            raise PathError(f"{kind} has no numeric field {self.name!r}; valid: {valid}")
 
     @staticmethod
     def parse(text: str) -> "ParamPath":
         """The path of `text`, e.g. "lights[5].position"; PathError names the valid forms."""
+        own = re.fullmatch(r"views\[(\d+)\]\.lights\[(\d+)\]\.(\w+)", text)
+        if own is not None:
+            return ParamPath("view_light", (int(own[1]), int(own[2])), own[3])
         m = (re.fullmatch(r"materials\.([^.\[\]*]+)(\.back)?\.(\w+)", text)
              or re.fullmatch(r"(lights|views)\[(\d+)\]\.(\w+)", text)
              or re.fullmatch(r"(light_model|rig)\.(\w+)", text))
@@ -81,11 +90,19 @@ class ParamPath:
             return f"materials.{self.owner}{'.back' if self.back else ''}.{self.name}"
         if self.kind in ("light", "view"):
             return f"{self.kind}s[{self.owner}].{self.name}"
+        if self.kind == "view_light":
+            return f"views[{self.owner[0]}].lights[{self.owner[1]}].{self.name}"
         return f"{self.kind}.{self.name}"
 
     @property
     def field(self) -> Field:
-        return field(self.kind, self.name)
+        return field(FIELD_KIND.get(self.kind, self.kind), self.name)
+
+    def gl_light(self, first_light: int) -> int | None:
+        """The GL index of the light this value belongs to (None: not a light's)."""
+        if self.kind == "light":
+            return self.owner
+        return first_light + self.owner[1] if self.kind == "view_light" else None
 
     @property
     def face(self) -> str | None:
@@ -93,7 +110,8 @@ class ParamPath:
         return f"{self.owner}{'.back' if self.back else ''}" if self.kind == "material" else None
 
     def owner_of(self, state):
-        """The model object (Material, Light, LightModel, Rig, ViewState) holding the value."""
+        """The model object (Material, Light, LightModel, Rig, ViewState) holding the value;
+        for a view's own light value, the dict of that light's values the view sets."""
         if self.kind == "material":
             m = state.lighting.materials[self.owner]
             return m.back if self.back else m
@@ -103,16 +121,25 @@ class ParamPath:
             return state.lighting.light_model
         if self.kind == "rig":
             return state.rig
+        if self.kind == "view_light":
+            return state.views[self.owner[0]].lights[self.owner[1]]
         return state.views[self.owner]
 
     def get(self, state):
-        """The leaf of `state` (calib.problem.params.State) this path names."""
+        """The leaf of `state` (calib.problem.params.State) this path names; for a view's own
+        light value the view does not set, the scene's value that the view shows."""
+        if self.kind == "view_light":
+            own = self.owner_of(state)
+            return own[self.name] if self.name in own else \
+                getattr(state.lighting.lights[self.owner[1]], self.name)
         return getattr(self.owner_of(state), self.name)
 
-    @property
-    def where(self):
-        """The function eqx.tree_at needs to reach the leaf in a State."""
-        return self.get
+    def where(self, state):
+        """The leaf for eqx.tree_at (a view's own light value must be in the State's view:
+        calib.problem.params.Params.state puts it there)."""
+        if self.kind == "view_light":
+            return self.owner_of(state)[self.name]
+        return self.get(state)
 
 
 def segments(text: str) -> list[str]:

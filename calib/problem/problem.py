@@ -18,13 +18,13 @@ import numpy as np
 from model.budget import check_view
 from model.lighting import generic_key, lighting_key
 from model.render import prepare
-from model.scene import Scene, resolve_lighting
+from model.scene import Scene
 
 from ..solve.programs import compiled
 from .batch import stack
 from .gauge import check_exposure_gauge
 from .params import Params, State, make_state, select
-from .residual import LOSSES, Spec, ViewData, prepare_view, rows
+from .residual import LOSSES, Spec, ViewData, own_lighting, prepare_view, rows
 from .targets import FitError, Target, load_target
 
 SATURATED_WARN, SATURATED_ERROR = 0.5, 0.98
@@ -114,7 +114,8 @@ class Problem:
 def generic_flags(params: Params, state: State) -> frozenset:
     """(light index, flag) pairs that free parameters keep general in the lighting key: a free
     value whose field names a part of the key (model.fields' `key`) keeps it for the lights it
-    reaches (a light's own, the rig's five, or every light for a material's)."""
+    reaches (a light's own, also a view's own value of it, the rig's five, or every light for
+    a material's)."""
     n_lights = state.first_light + len(state.lighting.lights)
     flags = set()
     for g in params.groups:
@@ -122,8 +123,9 @@ def generic_flags(params: Params, state: State) -> frozenset:
             flag = p.field.key
             if flag is None:
                 continue
-            lights = {"light": [p.owner], "rig": range(state.first_light),
-                      "material": range(n_lights)}.get(p.kind, ())
+            light = p.gl_light(state.first_light)
+            lights = [light] if light is not None else {
+                "rig": range(state.first_light), "material": range(n_lights)}.get(p.kind, ())
             flags.update((i, flag) for i in lights)
     return frozenset(flags)
 
@@ -176,7 +178,7 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
         given = lambda xs: None if xs is None or k >= len(xs) else xs[k]
         target = load_target(scene, i, given(targets), given(masks))
         cam = view.camera
-        lighting = resolve_lighting(state.lighting, state.rig, cam.eye, cam.center)
+        lighting = own_lighting(state, i, cam.eye, cam.center)   # the view's key is its own
         key = generic_key(lighting) if generic else lighting_key(lighting, keep)
         data = prepare_view(prepare(scene, i), cam.eye, cam.center, key, target,
                             view.exposure, view.weight / mean_weight, i, i in exposed)

@@ -36,7 +36,7 @@ from model.state import Lighting
 
 from .color import delta_e_2000_srgb_terms
 from .batch import each
-from .params import Params
+from .params import Params, batch_lights, view_lights
 from .targets import Target, to_display
 
 LOSSES = ("rgb", "lab", "robust")
@@ -155,9 +155,23 @@ def _first_index(tri: np.ndarray, slots: np.ndarray) -> np.ndarray:
     return order[np.searchsorted(tri[order], slots)]
 
 
-def view_lighting(view: ViewData, state) -> Lighting:
-    """The lighting of this view: the rig's lights placed for its camera, then the others."""
-    return resolve_lighting(state.lighting, state.rig, view.eye, view.center)
+def own_lighting(state, index: int, eye, center) -> Lighting:
+    """The lighting of view `index` (an int) of `state` (calib.problem.State): the rig's lights
+    placed for a camera at `eye` looking at `center`, then the [[lights]] with the view's own
+    values (calib.problem.params.view_lights)."""
+    lighting = state.lighting
+    return resolve_lighting(Lighting(view_lights(state, index), lighting.materials,
+                                     lighting.light_model), state.rig, eye, center)
+
+
+def view_lighting(view, state) -> Lighting:
+    """The lighting of `view` (a ViewData or any view with `index`, `key`, `eye` and `center`,
+    traced in a batch of views of one key): the rig's lights placed for its camera, then the
+    [[lights]] with the view's own values."""
+    lighting = state.lighting
+    return resolve_lighting(Lighting(batch_lights(state, view.index, view.key),
+                                     lighting.materials, lighting.light_model),
+                            state.rig, view.eye, view.center)
 
 
 def predict(view: ViewData, state, dtype) -> jnp.ndarray:

@@ -23,20 +23,20 @@ import numpy as np
 
 from model.lighting import LightingKey, lighting_key
 from model.render import ViewGeometry, image, prepare
-from model.scene import resolve_lighting
-
 from ..problem.batch import each, stack
-from ..problem.residual import view_lighting
+from ..problem.residual import own_lighting, view_lighting
 from ..solve.programs import ahead, compiled
 
 
 class Shot(eqx.Module):
-    """One view to render: its geometry, eye and center (where the rig's lights go), key."""
+    """One view to render: its geometry, eye and center (where the rig's lights go), key, and
+    its index among the scene's views (whose own light values it takes)."""
 
     geometry: ViewGeometry
     eye: np.ndarray
     center: np.ndarray
     key: LightingKey = eqx.field(static=True)
+    index: np.ndarray = 0
 
 
 def _images(_, batches, state) -> list:
@@ -45,7 +45,7 @@ def _images(_, batches, state) -> list:
 
 
 def _shots(problem, held: dict | None) -> list:
-    return [Shot(v.geometry, v.eye, v.center, v.key) for v in problem.views] + \
+    return [Shot(v.geometry, v.eye, v.center, v.key, v.index) for v in problem.views] + \
         list((held or {}).values())
 
 
@@ -75,9 +75,10 @@ def holdout_shots(problem) -> dict:
     for i, view in enumerate(scene.views):
         if view.holdout and view.target is not None:
             cam = view.camera
-            lighting = resolve_lighting(base.lighting, base.rig, cam.eye, cam.center)
+            lighting = own_lighting(base, i, cam.eye, cam.center)
             out[i] = Shot(prepare(scene, i), np.asarray(cam.eye, np.float64),
-                          np.asarray(cam.center, np.float64), lighting_key(lighting, keep))
+                          np.asarray(cam.center, np.float64), lighting_key(lighting, keep),
+                          np.int32(i))
     return out
 
 
@@ -100,7 +101,7 @@ def view_image(scene, i: int, state) -> tuple[np.ndarray, np.ndarray]:
     """(H, W, 3) float64 image of `state` (calib.problem.State) in view i of `scene`, and
     (H, W) bool the pixels the scene covers."""
     cam = scene.views[i].camera
-    lighting = resolve_lighting(state.lighting, state.rig, cam.eye, cam.center)
+    lighting = own_lighting(state, i, cam.eye, cam.center)
     geometry = prepare(scene, i)
     key = lighting_key(lighting)
     image = compiled(_scene_image, key, geometry, lighting)(geometry, lighting)

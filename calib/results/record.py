@@ -81,7 +81,8 @@ def report(fit) -> dict:
 
 def _table_of(doc: dict, path, first_light: int) -> dict:
     """The raw scene-file table that holds parameter path `path` (calib.problem.ParamPath);
-    first_light: the GL index of the scene's first [[lights]] entry."""
+    first_light: the GL index of the scene's first [[lights]] entry. A view's own light value
+    goes into the view's `lights` entry for it: the fitted view shows it, and only it."""
     if path.kind == "light":
         return doc["lights"][path.owner - first_light]
     if path.kind == "material":
@@ -89,7 +90,16 @@ def _table_of(doc: dict, path, first_light: int) -> dict:
         return table.setdefault("back", {}) if path.back else table
     if path.kind == "view":
         return doc["views"][path.owner]
+    if path.kind == "view_light":       # the view's own entry for the light (made if missing)
+        return _entry(_entry(doc, "views", path.owner[0]), "lights", path.owner[1])
     return doc.setdefault(path.kind, {})
+
+
+def _entry(table: dict, key: str, k: int) -> dict:
+    """`table[key][k]`, the list (of tables) lengthened with empty tables to reach it."""
+    entries = table.setdefault(key, [])
+    entries += [{} for _ in range(k + 1 - len(entries))]
+    return entries[k]
 
 
 def fitted_scene_text(fit, out_path) -> str:

@@ -83,7 +83,7 @@ class ScanView(eqx.Module):
     """One view's sample reduced per triangle (the module's statistics): its geometry (no
     fragments), eye, center and key; corner (K, R) vertex ids, front (K,), G (K, 3, R, R),
     b (K, 3, R), G0 (K, R, R), b0 (K, 3, R), member (K, P) 1 where the triangle is one of
-    scanned group p's faces."""
+    scanned group p's faces; index: the view's among the scene's (its own light values)."""
 
     geometry: object
     eye: np.ndarray
@@ -96,6 +96,7 @@ class ScanView(eqx.Module):
     G0: np.ndarray
     b0: np.ndarray
     member: np.ndarray
+    index: np.ndarray = 0
 
 
 def reduce_sample(view, shown: np.ndarray, usable: np.ndarray, member) -> tuple:
@@ -130,7 +131,7 @@ def reduce_sample(view, shown: np.ndarray, usable: np.ndarray, member) -> tuple:
     visible = max(len(np.unique(np.asarray(frags.tri))), K)
     return ScanView(geometry, view.eye, view.center, view.key, pad(corner.astype(np.int32)),
                     pad(np.asarray(frags.front)[slots]), pad(G), pad(b), pad(G0), pad(b0),
-                    pad(member.astype(np.float64))), yy
+                    pad(member.astype(np.float64)), view.index), yy
 
 
 def _segment_sum(ids: np.ndarray, k: int, x: np.ndarray) -> np.ndarray:

@@ -149,7 +149,9 @@ def to_c(table: dict, guard: str = "CALIB_PARAMETERS_H") -> str:
         light = lights[i]
         decls += _c_decls(prefix, light, FIELDS["light"], gl, idents,
                           marks(table, "light", light["path"], light))
-        body += [f"/* {gl}: {_comment(light['path'])}, {light['frame']} frame */",
+        own = f" ({light['view_light']}: {', '.join(light['view_keys'])})" \
+            if "view_keys" in light else ""
+        body += [f"/* {gl}: {_comment(light['path'] + own)}, {light['frame']} frame */",
                  f"{'glEnable' if light['enabled'] else 'glDisable'}({gl});",
                  *_c_calls("glLight", gl, prefix, light, params)]
         (body if light["frame"] == "world" else eye).extend(

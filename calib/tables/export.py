@@ -21,8 +21,8 @@ from pathlib import Path
 
 from model.fields import FIELDS, Field
 
-from .identified import (MEANING, ROW_KIND, UnidentifiedWarning, marked_columns, uncertainty,
-                         unidentified_values)
+from .identified import (MEANING, ROW_KIND, UnidentifiedWarning, marked_columns, row_name,
+                         uncertainty, unidentified_values, value_path)
 from .identified import rows as _rows
 from .io import OutputError, atomic_write
 from .numbers import f32_repr, plain, toml_text  # noqa: F401  (toml_text re-exported)
@@ -64,7 +64,7 @@ def _columns(table: dict, rows) -> tuple[list[dict], list[str]]:
         for f in FIELDS[ROW_KIND[kind]]:
             if f.name not in vals:
                 continue
-            unc = uncertainty(table, f"{path}.{f.name}", f)
+            unc = uncertainty(table, value_path(path, vals, f.name), f)
             for i, (col, cell) in enumerate(zip(f.columns(), cell_texts(vals[f.name], f))):
                 cells[col] = cell
                 if unc is not None and unc["stderr"][i] is not None:
@@ -107,11 +107,10 @@ def _md_section(table: dict, sel, fields) -> list[list[str]]:
                                            for h in (f.name, "±", "95% interval")]
     lines = []
     for kind, name, path, vals in sel:
-        line = [f"{name} (back)" if kind == "back_material" else
-                f"{name} ({vals['path']})" if kind == "light" else name,
+        line = [f"{name} (back)" if kind == "back_material" else row_name(kind, name, vals),
                 " ".join(marked_columns(table, kind, path, vals))]
         for f in fields:       # a value column, its ± and interval columns (empty unless fitted)
-            unc = uncertainty(table, f"{path}.{f.name}", f)
+            unc = uncertainty(table, value_path(path, vals, f.name), f)
             line.append(" ".join(cell_texts(vals[f.name], f)) if f.name in vals else "")
             line += ["", ""] if unc is None else [
                 " ".join(map(_err, unc["stderr"], unc["identified"])),

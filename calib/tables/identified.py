@@ -56,18 +56,36 @@ def uncertainty(table: dict, path: str, f: Field) -> dict | None:
     return None
 
 
+def value_path(path: str, values: dict, name: str) -> str:
+    """The parameter path of field `name` of the row at `path` with `values`: a light's value
+    that the exported view sets is that view's own (`views[V].lights[K].name`)."""
+    if name in values.get("view_keys", ()):
+        return f"{values['view_light']}.{name}"
+    return f"{path}.{name}"
+
+
+def row_name(kind: str, name: str, values: dict) -> str:
+    """A row's name as the formats print it: a light's GL name and path, and which keys the
+    exported view sets for it."""
+    if kind != "light":
+        return name
+    own = f"; {values['view_light']}: {', '.join(values['view_keys'])}" \
+        if "view_keys" in values else ""
+    return f"{name} ({values['path']}{own})"
+
+
 def _rig_unidentified(table: dict, name: str) -> bool:
     """Whether any fitted component of the rig's field `name` is not identified."""
     unc = uncertainty(table, f"rig.{name}", next(f for f in FIELDS["rig"] if f.name == name))
     return unc is not None and any(i is not None and not i for i in unc["identified"])
 
 
-def _field_marks(table: dict, path: str, f: Field) -> list[str]:
+def _field_marks(table: dict, path: str, f: Field, values: dict) -> list[str]:
     """The columns of field `f` in the row at `path` whose value is not identified."""
     if path == "rig" and f.name in _RIG_SOURCES:
         return f.columns() if any(_rig_unidentified(table, s) for s in _RIG_SOURCES[f.name]) \
             else []
-    unc = uncertainty(table, f"{path}.{f.name}", f)
+    unc = uncertainty(table, value_path(path, values, f.name), f)
     if unc is None:
         return []
     return [col for col, i in zip(f.columns(), unc["identified"]) if i is not None and not i]
@@ -79,7 +97,7 @@ def marks(table: dict, kind: str, path: str, values: dict) -> dict[str, list[str
     out = {}
     for f in FIELDS[ROW_KIND[kind]]:
         if f.numeric and f.name in values:
-            cols = _field_marks(table, path, f)
+            cols = _field_marks(table, path, f, values)
             if cols:
                 out[f.name] = cols
     return out
@@ -107,9 +125,9 @@ def rows(table: dict) -> list[tuple[str, str, str, dict]]:
     return out
 
 
-def _label(kind: str, name: str, path: str) -> str:
-    """How `unidentified_values` names a row: its path, a light by its GL name and path."""
-    return f"{name} ({path})" if kind == "light" else path
+def _label(kind: str, name: str, path: str, values: dict) -> str:
+    """How `unidentified_values` names a row: its path, a light as `row_name` does."""
+    return row_name(kind, name, values) if kind == "light" else path
 
 
 def unidentified_values(table: dict) -> list[str]:
@@ -119,7 +137,7 @@ def unidentified_values(table: dict) -> list[str]:
     for kind, name, path, values in rows(table):
         cols = marked_columns(table, kind, path, values)
         if cols:
-            out.append(f"{_label(kind, name, path)}: {' '.join(cols)}")
+            out.append(f"{_label(kind, name, path, values)}: {' '.join(cols)}")
     return out
 
 

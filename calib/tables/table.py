@@ -11,8 +11,11 @@ fit); `load_table(path)` reads a TOML or JSON one back, numbers as float32. The 
     light_model ambient, local_viewer, two_side
     materials   NAME -> ambient, diffuse, specular, emission (RGBA), shininess, optional back
     rig         only with a rig: its colors, factors, view_scale, falloff and effective attenuation
-    lights      GL_LIGHT0.. as `scene.lighting_for(view)` places them: index, path ("rig" for
-                the rig's lights, else `lights[N]`, N the GL index), then every glLight field
+    lights      GL_LIGHT0.. as `scene.lighting_for(view)` sets them (view `view`'s own light
+                keys in place, the rig's lights placed for its camera): index, path ("rig" for
+                the rig's lights, else `lights[N]`, N the GL index), then every glLight field;
+                a light whose values view `view` sets (its `lights` entry K) adds `view_light`
+                = "views[V].lights[K]" and `view_keys`, the keys it sets there
     parameters  only for a fit: parameter path -> value, stderr, ci_low, ci_high, identified
                 (lists, a scalar a list of one), as the fit wrote them
     unidentified  only where a fitted value is not identified: `meaning`, and `values` (one
@@ -64,10 +67,19 @@ def build_table(scene_path, view: int = 0) -> dict:
         table["rig"] = values(scene.rig, "rig")
         table["rig"].setdefault("attenuation", f32_float(scene.rig.atten()))
     table["lights"] = [{"index": i, "path": "rig" if i < scene.first_light else f"lights[{i}]",
-                        **values(light, "light")} for i, light in enumerate(lighting.lights)]
+                        **_own(scene, view, i), **values(light, "light")}
+                       for i, light in enumerate(lighting.lights)]
     if fit is not None and fit["parameters"]:
         table["parameters"] = fit["parameters"]
     return flag(table)
+
+
+def _own(scene, view: int, i: int) -> dict:
+    """`view_light` and `view_keys` of GL light i where view `view` sets keys of it."""
+    k, own = i - scene.first_light, scene.views[view].lights
+    if not 0 <= k < len(own) or not own[k]:
+        return {}
+    return {"view_light": f"views[{view}].lights[{k}]", "view_keys": sorted(own[k])}
 
 
 def load_table(path, fmt: str | None = None) -> dict:
