@@ -64,7 +64,8 @@ VARIANTS = {"infinite viewer, one-sided": _doc(),
 
 def test_the_key_specializes_what_the_scene_does_not_need(tmp_path):
     key = lighting_key(_scene(MIXED, tmp_path).lighting_for(0))
-    assert key.lights == (LightKey(directional=True, spot=False, attenuated=False, specular=True),
+    assert key.lights == (LightKey(directional=True, spot=False, attenuated=False, specular=True,
+                                   eye=True),
                           None,
                           LightKey(directional=False, spot=False, attenuated=False, specular=False),
                           LightKey(directional=False, spot=True, attenuated=True, specular=True))
