@@ -1,6 +1,7 @@
 """A scene file's `[[objects]]` entry -> Mesh: an OBJ file or a built-in shape, placed
-(`scale`, then `rotate`, then `translate`) and optionally subdivided (`subdivide = k` splits every triangle
-into k², `max_edge = L` picks the smallest k that makes every edge at most L long).
+(`scale`, then `rotate`, then `translate`) and optionally subdivided (`subdivide = k` splits
+every triangle into k², `max_edge = L` picks the smallest k that makes every edge at most L
+long).
 
 Sizes are checked before anything is allocated: a mesh of more than model.mesh.MAX_TRIANGLES
 triangles (an OBJ file, a shape, or after subdivision) is refused with the count and the

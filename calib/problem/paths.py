@@ -10,8 +10,10 @@
 
 FIELD is a numeric field of model.fields. A view that does not set a light's FIELD shows the
 scene's value (`lights[N].FIELD` moves it there); freeing `views[N].lights[K].FIELD` gives
-the view a value of its own, starting from the one it shows. A pattern is a path in which `*` stands for one or
-more characters of one name or index, never a '.', '[' or ']' (`materials.*.diffuse`,
+the view a value of its own, starting from the one it shows.
+
+A pattern is a path in which `*` stands for one or more characters of one name or index,
+never a '.', '[' or ']' (`materials.*.diffuse`,
 `lights[*].specular`, `materials.st*.shininess`); a run of stars is one star, so `**` means
 the same as `*`. Matching is segment by segment, without backtracking, in time linear in the
 pattern's length.
