@@ -17,7 +17,7 @@ from examples.oracle import BASE, SPOT
 from model import SceneError, load_scene, loads_scene, render
 from model.agreement import agreement
 from model.lighting import lighting_key
-from model.objects import rotation
+from model.objects import placement, rotation
 
 N = 48
 LIGHT = BASE["lights"][0]                       # directional, white-ish, with a specular
@@ -121,6 +121,23 @@ def test_a_turntable_renders_as_mesa_draws_it(gl):
         assert within.mean() >= 0.995, f"turn {v}: {within.mean():.4f}"
         if v:
             assert np.abs(frame.astype(int) - unturned).max() > 20, f"turn {v}: no change"
+
+
+def test_rotate_is_gl_s_rotate_and_translate(gl):
+    """`placement` against the matrix glTranslated then glRotated leave on Mesa's modelview."""
+    from model.opengl import gl as opengl
+    from model.opengl import gl_strings
+
+    gl_strings()                                  # a current context (render_gl's)
+    GL = opengl()[0]
+    GL.glMatrixMode(GL.GL_MODELVIEW)
+    for angle, axis, move in ((35.0, (0, 1, 0), (0.1, 0.2, -0.3)),
+                              (-120.0, (1, -2, 0.5), (0, 0, 0))):
+        GL.glLoadIdentity()
+        GL.glTranslated(*move)
+        GL.glRotated(angle, *axis)
+        want = np.asarray(GL.glGetDoublev(GL.GL_MODELVIEW_MATRIX)).reshape(4, 4).T
+        np.testing.assert_allclose(placement([angle, *axis], move), want, atol=1e-6)
 
 
 def test_absent_or_empty_per_view_keys_change_nothing():
