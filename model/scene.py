@@ -314,7 +314,7 @@ def _entries(values: list, count: int, what: str, where: str) -> None:
 def _view_lights(values: list, lights: tuple[Light, ...], first: int, where: str) -> tuple:
     """The view's own keys of each [[lights]] entry (model.perview), checked like GL's."""
     if len(values) > len(lights) and first:
-        raise SceneError(f"{where}.lights[{len(values) - 1}]: the scene has {len(lights)} "
+        raise SceneError(f"{where}.lights[{len(lights)}]: the scene has {len(lights)} "
                          f"[[lights]] entries after the rig's {first} lights; a view's lights "
                          "list addresses the [[lights]] entries only (entry k is GL_LIGHT"
                          f"{first} + k), the rig's lights are placed for each view already")

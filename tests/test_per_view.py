@@ -11,6 +11,8 @@ import tomli_w
 
 from calib import ParamError, PathError, fit, setup, solve
 from calib.problem.paths import ParamPath
+from calib.problem.residual import rows
+from calib.solve.programs import count
 from calib.results.record import fitted_scene_text
 from calib.tables.table import build_table
 from examples.oracle import BASE, SPOT
@@ -189,15 +191,14 @@ def test_per_view_light_paths_parse_match_and_refuse():
 
 # ------------------------------------------------------------------------------------ fits
 LIT = [[1.0, 2.0, 3.0, 0.0], [-2.0, 1.0, 2.0, 0.0], [0.5, -1.0, 3.0, 0.0]]   # one light moving
-NEAR = [0.5, -1.0, 3.0, 1.0]          # the last one positional instead: a key of its own
+NEAR = LIT[:2] + [[0.5, -1.0, 3.0, 1.0]]    # the last one positional: a key of its own
 
 
-def moving(diffuse, material=None, last=LIT[2]) -> dict:
-    """Three views of one light moving (to `last` in the third), each with its own `diffuse`
+def moving(diffuse, material=None, lit=LIT) -> dict:
+    """Three views of one light moving (to `lit[v]` in view v), each with its own `diffuse`
     (None: the scene's, white)."""
     d = doc_of([{"lights": [{"position": p} | ({} if c is None else {"diffuse": c})]}
-                for p, c in zip(LIT[:2] + [last], diffuse)],
-               lights=[{**LIGHT, "diffuse": [1, 1, 1, 1]}])
+                for p, c in zip(lit, diffuse)], lights=[{**LIGHT, "diffuse": [1, 1, 1, 1]}])
     if material is not None:
         d["materials"]["warm"] = {**d["materials"]["warm"], "diffuse": material}
     return d
@@ -235,9 +236,9 @@ def test_material_and_each_view_s_light_intensity_are_recovered(gl):
     scale), views 1 and 2 fit their own light diffuse with both materials' diffuse."""
     warm = [0.55, 0.35, 0.25, 1]
     shots = [[1, 1, 1, 1], [0.7, 0.6, 0.5, 1], [0.4, 0.5, 0.6, 1]]
-    truth = scene_of(moving(shots, material=warm, last=NEAR))
+    truth = scene_of(moving(shots, material=warm, lit=NEAR))
     targets = [gl(truth, v) / 255 for v in range(3)]
-    start = scene_of(moving([None] * 3, material=[0.8, 0.8, 0.8, 1], last=NEAR))
+    start = scene_of(moving([None] * 3, material=[0.8, 0.8, 0.8, 1], lit=NEAR))
     free = ["materials.warm.diffuse", "views[1].lights[0].diffuse", "views[2].lights[0].diffuse"]
     problem = setup(start, free, targets=targets)
     assert len(problem.data[0]) == 2             # two keys: the views stacked in two batches
@@ -245,3 +246,12 @@ def test_material_and_each_view_s_light_intensity_are_recovered(gl):
     assert result.success, result.status
     want = np.concatenate([warm[:3], shots[1][:3], shots[2][:3]])
     np.testing.assert_allclose(result.values, want, atol=0.01)
+    # the views' own values are the programs' data: the light moved elsewhere in views 0 and 1
+    # is the same program (kept, not compiled again) and another residual
+    swapped = [NEAR[1], NEAR[0], NEAR[2]]
+    other = setup(scene_of(moving([None] * 3, material=[0.8, 0.8, 0.8, 1], lit=swapped)), free,
+                  targets=targets)
+    here = problem.residual(result.values)
+    held = count(rows)
+    there = other.residual(result.values)
+    assert count(rows) == held and np.abs(np.asarray(here) - np.asarray(there)).max() > 0.01
