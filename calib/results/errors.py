@@ -1,5 +1,11 @@
 """How far a fitted image is from its target, as a person would judge it: RMSE and CIEDE2000
-in display values (the 8-bit frame OpenGL draws), SSIM, and how many channels saturate.
+in display values (the 8-bit frame OpenGL draws), CIEDE2000 on the target's highlight, SSIM,
+and how many channels saturate.
+
+A mean over every counted pixel cannot see a small highlight: a sphere's specular spot covers
+a few percent of it. `delta_e_highlight` is the mean ΔE00 over the target's brightest
+`HIGHLIGHT` fraction of counted pixels that show the scene (by relative luminance), so a fit
+that paints a metal matte scores badly there however well it matches the rest.
 
     errors = image_errors(fitted, target, counted, covered)   # one view
     summary([errors, ...])                                     # all views, by counted pixels
@@ -15,13 +21,17 @@ from model.render import to_uint8
 from ..problem.color import delta_e_2000_srgb
 from ..solve.programs import ahead, compiled
 
-KEYS = ("rmse_255", "delta_e_mean", "delta_e_p95", "ssim", "saturated_target", "saturated_fit")
+KEYS = ("rmse_255", "delta_e_mean", "delta_e_p95", "delta_e_highlight", "ssim",
+        "saturated_target", "saturated_fit")
 LABELS = {"rmse_255": "RMSE (of 255)", "delta_e_mean": "mean ΔE00",
-          "delta_e_p95": "95th percentile ΔE00", "ssim": "SSIM",
+          "delta_e_p95": "95th percentile ΔE00",
+          "delta_e_highlight": "highlight ΔE00 (brightest 5%)", "ssim": "SSIM",
           "saturated_target": "saturated target channels",
           "saturated_fit": "saturated fit channels", "pixels": "counted pixels"}
 """What a person calls each image error (tables and pictures print these, not the keys)."""
 FRACTIONS = ("saturated_target", "saturated_fit")   # printed as percentages
+HIGHLIGHT = 0.05
+"""The fraction of a target's counted pixels, its brightest, that `delta_e_highlight` averages."""
 
 
 def error_text(errors: dict) -> str:
@@ -47,11 +57,26 @@ def delta_e(pred: np.ndarray, target: np.ndarray) -> np.ndarray:
     return np.asarray(compiled(_delta_e, None, pred, target)(pred, target))
 
 
+def highlight(target: np.ndarray, on: np.ndarray, fraction: float = HIGHLIGHT) -> np.ndarray:
+    """(H, W) bool: the brightest `fraction` of the `on` pixels of display-valued `target`
+    (H, W, 3), by relative luminance (Rec. 709 weights of the sRGB-decoded values); at least
+    one pixel when any is on. Ties at the threshold are all kept."""
+    import colour
+
+    if not on.any():
+        return on
+    lum = colour.models.RGB_COLOURSPACE_sRGB.cctf_decoding(np.asarray(target, np.float64)) \
+        @ np.array([0.2126, 0.7152, 0.0722])
+    k = max(1, int(round(fraction * on.sum())))
+    threshold = np.sort(lum[on])[-k]
+    return on & (lum >= threshold)
+
+
 def image_errors(fitted: np.ndarray, target: np.ndarray, counted: np.ndarray,
                  covered: np.ndarray) -> dict:
     """Errors of the 8-bit frame of `fitted` (H, W, 3) against `target` (H, W, 3) display
-    values over the `counted` (H, W) pixels; saturation over the counted pixels the scene
-    `covered` (not the background)."""
+    values over the `counted` (H, W) pixels; the highlight's and the saturation over the
+    counted pixels the scene `covered` (not the background)."""
     from skimage.metrics import structural_similarity
 
     pred8 = to_uint8(fitted) / 255.0
@@ -60,10 +85,12 @@ def image_errors(fitted: np.ndarray, target: np.ndarray, counted: np.ndarray,
     de = delta_e(pred8.reshape(-1, 3), np.asarray(target).reshape(-1, 3))[counted.reshape(-1)]
     _, ssim_map = structural_similarity(pred8, target, channel_axis=2, data_range=1.0, full=True)
     on = counted & covered
+    bright = highlight(target, on).reshape(-1)[counted.reshape(-1)]
     sat = lambda img: float(np.mean((img[on] >= 254.5 / 255) | (img[on] <= 0.5 / 255))) \
         if on.any() else 0.0
     return {"rmse_255": float(np.sqrt(np.mean(diff ** 2))), "delta_e_mean": float(de.mean()),
             "delta_e_p95": float(np.percentile(de, 95)),
+            "delta_e_highlight": float(de[bright].mean()) if bright.any() else 0.0,
             "ssim": float(ssim_map.mean(axis=-1)[counted].mean()),
             "saturated_target": sat(target), "saturated_fit": sat(pred8),
             "pixels": int(counted.sum())}

@@ -67,8 +67,9 @@ def solver_line(sol) -> str:
 
 
 def errors_line(e: dict) -> str:
+    light = f", highlight {e['delta_e_highlight']:.2f}" if "delta_e_highlight" in e else ""
     return (f"RMSE {e['rmse_255']:.2f}/255, ΔE00 mean {e['delta_e_mean']:.2f} (95th pct "
-            f"{e['delta_e_p95']:.2f}), SSIM {e['ssim']:.4f}")
+            f"{e['delta_e_p95']:.2f}{light}), SSIM {e['ssim']:.4f}")
 
 
 def fit_text(result, rep: dict) -> str:
