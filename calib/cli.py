@@ -2,6 +2,7 @@
 
     calib render SCENE.toml -o OUT.png [--view N] [--backend model|opengl] [--compare]
     calib fit SCENE.toml [--target IMG.png] [--free PATTERN]... [--tie PATTERN]... -o FITTED.toml [--report REPORT.json]
+              [--nuisance PATTERN]...   (held-out views' own values, fitted per view after the fit)
     calib fit A.toml B.toml ... -o OUTDIR/ [--jobs N] [--scheduler ADDRESS]   (a sweep: calib.sweep)
     calib export SCENE.toml --format c|toml|json|csv|md -o FILE [--force] [--strict]
     calib diff GOLDEN NEW [--tolerances FILE] [--alpha A] [--mode both|tolerance|stats]
@@ -157,7 +158,8 @@ def cmd_fit(args) -> int:
                      full=args.full, dtype=jnp.float32 if args.float32 else jnp.float64,
                      prior=args.prior, prior_weight=args.prior_weight, solver=args.solver,
                      max_steps=args.max_steps, start=not args.no_init,
-                     outliers=not args.keep_outliers, progress=progress)
+                     outliers=not args.keep_outliers, progress=progress,
+                     nuisance=args.nuisance)
     bar.close()
     for w in caught:
         if issubclass(w.category, FitWarning):
@@ -261,6 +263,11 @@ def parser() -> argparse.ArgumentParser:
                         "material's ambient, diffuse, specular and shininess)")
     f.add_argument("--tie", action="append", default=[], metavar="PATTERN",
                    help="the matches share one fitted value, repeatable")
+    f.add_argument("--nuisance", action="append", default=[], metavar="PATTERN",
+                   help="a held-out view's own value (views[N].exposure, "
+                        "views[N].lights[K].FIELD; views[*] = every held-out view) fitted "
+                        "after the fit for that view alone, the shared values held; the "
+                        "held-out view is scored both ways; repeatable")
     f.add_argument("-o", "--output", required=True,
                    help="FITTED.toml; OUTDIR/ for a sweep (docs/fitting.md)")
     f.add_argument("--report", type=Path, help="REPORT.json")

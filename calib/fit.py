@@ -3,10 +3,13 @@
     result = fit(load_scene("fit.toml"))                 # DEFAULT_FREE: every material's colors
     result.values, result.diagnosis, result.images       # and shininess
     result.holdout                                       # errors on the held-out views
+    fit(scene, nuisance=["views[*].exposure"]).holdout_nuisance   # ... with their own
+                                                         # exposures fitted (each view alone)
 
 setup (rasterize once, reduce the targets) -> start (a shininess scan) -> solve -> the pixels no
 lighting explains left out and solved again from the same start -> diagnosis (identifiability,
-intervals, profiles, image errors) -> the held-out views. The fitted images are computed once
+intervals, profiles, image errors) -> the held-out views (and, with `nuisance`, each again with
+its own nuisance values fitted: calib.results.nuisance). The fitted images are computed once
 and shared. Writing the record (FITTED.toml, REPORT.json, plots) is calib.results.record's and
 calib.results.plots'.
 """
@@ -28,6 +31,7 @@ from .results.errors import image_errors
 from .results.images import compile_ahead as images_ahead
 from .results.images import fitted_images, holdout_shots
 from .results.lossy import codecs_of, with_codec_intervals
+from .results.nuisance import fit_nuisance, nuisance_paths
 from .results.outliers import Outliers, find, refit
 from .solve.least_squares import Solution, compile_ahead, linearize_ahead, solve
 from .solve.multistart import best_of_starts
@@ -74,6 +78,11 @@ class Fit:
         outliers: the Outliers (pixels no lighting explains), or None when not looked for.
         holdout: {scene view index: image errors} per held-out view with a target.
         holdout_images: {scene view index: (H, W, 3) float64 fitted image} per held-out view.
+        holdout_nuisance: {scene view index: Nuisance} per held-out view with values matching
+            `nuisance`: its errors, image and fitted nuisance values after a fit of those
+            alone with the shared values held (calib.results.nuisance); `holdout` stays the
+            score with the shared values only. Empty without `nuisance` or when the fit
+            failed.
         notes: what the fit says about itself beyond the values (e.g. that the answer depends
             on the start of a free exposure, the lowest cost kept).
         failure: why a converged solve is no fit (a target saturated at the fitted exposure,
@@ -93,6 +102,7 @@ class Fit:
     outliers: Outliers | None = None
     holdout: dict = field(default_factory=dict)
     holdout_images: dict = field(default_factory=dict)
+    holdout_nuisance: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
     failure: str | None = None
     options: dict = field(default_factory=dict)
@@ -122,7 +132,7 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
         loss: str = "rgb", full: bool = False, dtype=jnp.float64, prior: State | str | None = None,
         prior_weight: float = 1e-2, solver: str = "lm", max_steps: int = 200,
         start: bool | np.ndarray = True, outliers: bool = True, profile: bool = True,
-        progress=None) -> Fit:
+        progress=None, nuisance=()) -> Fit:
     """Fit the values matching `free` (and `tie`) of `scene` to its targets.
 
     targets/masks: per fitted view, arrays or image paths (default: the views' files);
@@ -131,12 +141,17 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
     `prior_weight`; start: True for the shininess scan, False for the scene's values, or
     physical start values; outliers: leave out the pixels no lighting explains and solve
     again; profile: check each free shininess along its cost profile; progress: a callable
-    receiving the cost at every residual evaluation.
+    receiving the cost at every residual evaluation; nuisance: patterns of held-out views' own
+    values (`views[3].exposure`, `views[*].lights[0].diffuse`) fitted per held-out view after
+    the fit, the shared values held (calib.results.nuisance; a pattern that reaches a fitted
+    view is refused before anything is fitted).
 
     Returns a Fit: problem, solution, start, diagnosis, images, outliers, holdout,
-    holdout_images, notes, failure, options, and the properties scene, values, state, success
-    (help(calib.Fit), docs/api.md)."""
+    holdout_images, holdout_nuisance, notes, failure, options, and the properties scene,
+    values, state, success (help(calib.Fit), docs/api.md)."""
     start_given = start
+    nuisance = list(nuisance)
+    wanted = nuisance_paths(scene, nuisance) if nuisance else {}
     prior_name = prior if isinstance(prior, str) or prior is None else "state"
     if isinstance(prior, str):
         if prior not in PRIORS:
@@ -176,7 +191,8 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
         "dtype": str(np.dtype(dtype)), "prior": prior_name, "prior_weight": prior_weight,
         "solver": solver, "max_steps": max_steps,
         "start": start_given if isinstance(start_given, bool) else "values",
-        "outliers": outliers, "profile": profile, "targets": "scene" if targets is None else "given"})
+        "outliers": outliers, "profile": profile, "nuisance": nuisance,
+        "targets": "scene" if targets is None else "given"})
     if result.success and any(codecs_of(problem)):     # JPEG targets: the codec's intervals
         result = with_codec_intervals(result)
     for i, image in held_images.items():
@@ -185,4 +201,8 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
         covered = held[i].geometry.frags.coverage()
         result.holdout[i] = image_errors(image, shown, target.counted, covered)
         result.holdout_images[i] = image
+    if result.success:
+        for i, paths in wanted.items():
+            result.holdout_nuisance[i] = fit_nuisance(problem, solution.state, i, paths,
+                                                      solver, max_steps)
     return result

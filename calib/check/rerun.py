@@ -51,7 +51,7 @@ def fit_options(options: dict | None, golden) -> dict:
         _warn(f"{golden} was fitted to targets given apart from the scene; the re-fit uses "
               "the scene's own targets")
     keys = ("free", "tie", "loss", "full", "prior", "prior_weight", "solver", "max_steps",
-            "start", "outliers", "profile")
+            "start", "outliers", "profile", "nuisance")
     kwargs = {k: options[k] for k in keys if k in options}
     if "dtype" in options:
         kwargs["dtype"] = jnp.float32 if options["dtype"] == "float32" else jnp.float64

@@ -133,7 +133,7 @@ def generic_flags(params: Params, state: State) -> frozenset:
 def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, masks=None,
           loss: str = "rgb", reduce: bool | None = None, dtype=jnp.float64,
           prior: State | None = None, prior_weight: float = 1e-2,
-          generic: bool = False, grouped: bool = True) -> Problem:
+          generic: bool = False, grouped: bool = True, state: State | None = None) -> Problem:
     """Prepare a fit of the paths matching `free` (and `tie`) of `scene` to its targets.
 
     targets/masks: per fitted view (the views not held out), arrays or image paths (default:
@@ -143,7 +143,10 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
     the residual), to fix a gauge the images cannot fix. generic: shade with `generic_key`
     (every enabled light runs its spot, attenuation and highlight code) instead of the scene's
     specialized `lighting_key`: the same images, to measure what specialization saves.
-    grouped=False: plain forward mode and optimistix's own LM step instead of column groups."""
+    grouped=False: plain forward mode and optimistix's own LM step instead of column groups.
+    state: the State the free values start from and every other value is held at (default:
+    the scene's, make_state); e.g. a fit's state, to fit a held-out view's own values with the
+    shared ones as fitted (calib.results.nuisance). Targets are displayed at its exposures."""
     if loss not in LOSSES:
         raise FitError(f"loss {loss!r}; valid: {', '.join(LOSSES)}")
     if not (np.isfinite(prior_weight) and prior_weight > 0):
@@ -154,7 +157,7 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
                        "at least one view must be fitted")
     check_view(scene.width, scene.height, len(scene.mesh.triangles), "fit", len(view_ids),
                scene.path)
-    state = make_state(scene)
+    state = make_state(scene) if state is None else state
     held = frozenset(i for i, v in enumerate(scene.views) if v.holdout)
     params = select(state, list(free), list(tie), held)
     exposed = {p.owner for g in params.groups for p in g.paths if p.kind == "view"}
@@ -183,7 +186,8 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
         lighting = own_lighting(state, i, cam.eye, cam.center)   # the view's key is its own
         key = generic_key(lighting) if generic else lighting_key(lighting, keep)
         data = prepare_view(prepare(scene, i), cam.eye, cam.center, key, target,
-                            view.exposure, view.weight / mean_weight, i, i in exposed)
+                            float(state.views[i].exposure), view.weight / mean_weight, i,
+                            i in exposed)
         if len(data.sel) == 0:
             raise FitError(f"{name}: views[{i}]: no counted pixel shows the scene (mask and "
                            "geometry do not overlap)")

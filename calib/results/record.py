@@ -4,6 +4,7 @@ FITTED.toml` shows the fit, and its `[fit]` table). The record's schema, clock, 
 writing and reading are calib.tables.record's (re-exported here).
 
     report(fit) -> dict                 write_report(path, report(fit))
+    nuisance_entry(view, nuisance)      (a held-out view with its nuisance fitted)
     fitted_scene_text(fit, out) -> str  read_fit(path) -> the [fit] table or None
 """
 
@@ -41,6 +42,17 @@ def parameter_table(fit) -> dict:
     return out
 
 
+def nuisance_entry(view: int, n) -> dict:
+    """REPORT.json's entry of a held-out view scored with its nuisance fitted (a
+    calib.results.nuisance.Nuisance): the view, its fitted and start values by label, the
+    one-view solve's outcome, and its image errors."""
+    sol = n.solution
+    return {"view": view, "values": n.fitted(),
+            "start": dict(zip(n.labels, map(float, n.start))), "success": n.success,
+            "status": sol.status, "steps": sol.steps,
+            **({"failure": n.failure} if n.failure else {}), **n.errors}
+
+
 def report(fit) -> dict:
     """The REPORT.json content of a calib.fit.Fit."""
     sol, d, problem = fit.solution, fit.diagnosis, fit.problem
@@ -70,6 +82,9 @@ def report(fit) -> dict:
     }
     if fit.holdout:
         rep["holdout_errors"] = summary(list(fit.holdout.values()))
+    if fit.holdout_nuisance:
+        rep["holdout_nuisance"] = [nuisance_entry(i, n) for i, n in fit.holdout_nuisance.items()]
+        rep["holdout_nuisance_errors"] = summary([n.errors for n in fit.holdout_nuisance.values()])
     if fit.failure:
         rep["solver"]["failure"] = fit.failure
     if fit.outliers is not None:

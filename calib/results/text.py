@@ -71,6 +71,15 @@ def errors_line(e: dict) -> str:
             f"{e['delta_e_p95']:.2f}), SSIM {e['ssim']:.4f}")
 
 
+def nuisance_line(i: int, n) -> str:
+    """A held-out view's score with its nuisance values fitted (calib.results.nuisance), under
+    its score with the shared values only."""
+    values = ", ".join(f"{label} {number(v)}" for label, v in n.fitted().items())
+    said = "" if n.success else \
+        f" (no fit: {n.failure or _SAID.get(n.solution.status, n.solution.status)})"
+    return f"  with its own {values}{said}: {errors_line(n.errors)}"
+
+
 def fit_text(result, rep: dict) -> str:
     """What `calib fit` prints of a Fit and its report (calib.results.record.report): the
     parameter table, the solver's stages, image errors, outliers, notes and what the images
@@ -83,6 +92,8 @@ def fit_text(result, rep: dict) -> str:
     add(f"image: {errors_line(errs)}, saturated {errs['saturated_target']:.1%} of target channels")
     for i, e in result.holdout.items():
         add(f"held-out view {i}: {errors_line(e)}")
+        if i in result.holdout_nuisance:
+            add(nuisance_line(i, result.holdout_nuisance[i]))
     add("  (errors: the fitted frame rounded to 8 bits, as GL writes it, against the target "
         "as the fit displays it, on the counted pixels; against a float target the rounding "
         "alone is RMSE 0.29/255)")

@@ -104,7 +104,7 @@ def fit_table(rep: dict, scene_path) -> dict:
             "scene": str(scene_path), "targets": rep["targets"],
             "status": rep["solver"]["status"], "steps": rep["solver"]["steps"],
             "loss": rep["solver"]["loss"], "image_errors": rep["image_errors"],
-            **({"holdout_errors": rep["holdout_errors"]} if "holdout_errors" in rep else {}),
+            **{k: rep[k] for k in ("holdout_errors", "holdout_nuisance_errors") if k in rep},
             **{k: {n: v for n, v in rep[k].items() if v is not None}   # TOML has no null
                for k in ("options", "provenance") if k in rep},
             "parameters": {p: {"value": e["value"], "stderr": nan(e["stderr"]),
