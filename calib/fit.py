@@ -31,7 +31,7 @@ from .results.errors import image_errors
 from .results.images import compile_ahead as images_ahead
 from .results.images import fitted_images, holdout_shots
 from .results.lossy import codecs_of, with_codec_intervals
-from .results.nuisance import fit_nuisance, nuisance_paths
+from .results.nuisance import check_gauge, fit_nuisance, nuisance_paths
 from .results.outliers import Outliers, find, refit
 from .solve.least_squares import Solution, compile_ahead, linearize_ahead, solve
 from .solve.multistart import best_of_starts
@@ -161,6 +161,7 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
                     reduce=False if full else None, dtype=dtype, prior=prior,
                     prior_weight=prior_weight)
     held = holdout_shots(problem)  # rendered with the fitted views, by one program
+    check_gauge(scene, wanted, held)
     # the later stages' programs compile on a background thread while the start scan runs
     compile_ahead(problem, solver, max_steps, progress=progress)
     images_ahead(problem, held)

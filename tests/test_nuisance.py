@@ -1,23 +1,25 @@
 """Held-out views scored with their own nuisance values fitted (`fit(nuisance=...)`,
-`calib fit --nuisance`): a held-out shot whose light is brighter than the fitted shots' (drawn
-by Mesa), or whose linear target has another exposure (drawn by the model), scores poorly on
-the shared values alone and near zero error with its nuisance fitted, which recovers the
+`calib fit --nuisance`), on shots drawn by Mesa: a held-out shot whose light is brighter than
+the fitted shots', or whose linear target has another exposure, scores poorly on the shared
+values alone and near zero error with its nuisance fitted, which recovers the
 truth; patterns that reach a fitted view are refused before anything is fitted."""
 
 import copy
 import json
+import sys
+import tomllib
 
 import numpy as np
 import png
 import pytest
 import tomli_w
 
-from calib import ParamError, fit
+from calib import FitError, ParamError, fit
 from calib.problem.color import srgb_to_linear
 from calib.results.nuisance import nuisance_paths
 from calib.tables.io import write_png
 from examples.oracle import BASE
-from model import load_scene, render
+from model import load_scene
 
 N = 48
 EYES = [[2.5, 1.8, 4.0], [-2.0, 1.5, 4.0], [0.5, 3.0, 4.2]]
@@ -83,21 +85,22 @@ def _png16(path, linear):
 
 
 @pytest.fixture(scope="module")
-def exposed(tmp_path_factory):
-    """Four views drawn by the model: views 0, 1 fitted (8-bit display targets), views 2 and 3
-    held out, linear 16-bit targets of radiance / 2 and / 1.5 (exposure 1 in the file)."""
+def exposed(gl, tmp_path_factory):
+    """Four views drawn by Mesa: views 0, 1 fitted (its 8-bit frames), views 2 and 3 held
+    out, linear 16-bit targets of the frame's radiance / 2 and / 1.5 (exposure 1 in the
+    file)."""
     tmp = tmp_path_factory.mktemp("exposed")
     eyes = EYES + [[1.0, -1.5, 4.0]]
     d = _doc([{}] * 3) | {"views": [{"eye": e} for e in eyes]}
     truth = _write(d, tmp / "truth.toml", start=False)
     gains = {2: 2.0, 3: 1.5}
     for v in range(4):
-        shown = np.asarray(render(truth, v), np.float64)
+        frame = gl(truth, v)
         if v in gains:
-            _png16(tmp / f"v{v}.png", np.asarray(srgb_to_linear(shown)) / gains[v])
+            _png16(tmp / f"v{v}.png", np.asarray(srgb_to_linear(frame / 255.0)) / gains[v])
             d["views"][v] |= {"target": f"v{v}.png", "encoding": "linear", "holdout": True}
         else:
-            write_png(tmp / f"v{v}.png", np.rint(shown * 255).astype(np.uint8))
+            write_png(tmp / f"v{v}.png", frame)
             d["views"][v]["target"] = f"v{v}.png"
     return _write(d, tmp / "fit.toml"), gains, tmp
 
@@ -134,6 +137,24 @@ def test_a_nuisance_pattern_that_reaches_a_fitted_view_is_refused(exposed):
     with pytest.raises(ParamError, match=r"matches no held-out view's value; the held-out "
                                          r"views with a target: none"):
         nuisance_paths(alone, ["views[*].exposure"])
+
+
+def test_an_exposure_that_can_collapse_with_the_shot_s_light_is_refused_before_the_fit(
+        exposed, monkeypatch):
+    """With no global ambient, an exposure freed with every colour of the view's only light
+    trades with them down to black (calib.problem.gauge): refused before anything is fitted."""
+    scene, _, tmp = exposed
+    d = tomllib.loads(scene.path.read_text()) | {"light_model": {"ambient": [0, 0, 0, 1]}}
+    (tmp / "dark.toml").write_text(tomli_w.dumps(d))
+    dark = load_scene(tmp / "dark.toml")
+    monkeypatch.setattr(sys.modules["calib.fit"], "compile_ahead",
+                        lambda *a, **k: pytest.fail("it fitted"))
+    colors = [f"views[*].lights[0].{c}" for c in ("ambient", "diffuse", "specular")]
+    with pytest.raises(FitError, match=r"views\[2\]\.exposure is free together with every "
+                                       r"color that lights the view"):
+        fit(dark, FREE, nuisance=["views[2].exposure"] + colors)
+    with pytest.raises(pytest.fail.Exception, match="it fitted"):   # the exposure alone is fine
+        fit(dark, FREE, nuisance=["views[2].exposure"] + colors[1:2] + ["views[3].exposure"])
 
 
 def test_calib_fit_nuisance_writes_both_scores(exposed, job):

@@ -26,9 +26,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..problem.params import ParamError, make_state, match, view_of
+from ..problem.gauge import check_exposure_gauge
+from ..problem.params import ParamError, make_state, match, select, view_of
 from ..problem.paths import ParamPath, Pattern, segments
 from ..problem.problem import setup
+from ..problem.targets import load_mask
 from ..solve.least_squares import Solution, solve
 from ..solve.multistart import best_of_starts
 from .errors import image_errors
@@ -116,6 +118,25 @@ def nuisance_paths(scene, patterns) -> dict[int, tuple[ParamPath, ...]]:
             if p not in paths:
                 paths.append(p)
     return {i: tuple(found[i]) for i in sorted(found)}
+
+
+def check_gauge(scene, wanted: dict, held: dict) -> None:
+    """FitError, before anything is fitted, where a held-out view's nuisance values can
+    collapse with its exposure toward black (calib.problem.gauge), judged on the scene's
+    values and the materials the view's mask shows; wanted: `nuisance_paths`' answer, held:
+    {index: Shot} (calib.results.images.holdout_shots). The one-view setup checks it again
+    at the fitted values."""
+    state = make_state(scene)
+    for i, paths in wanted.items():
+        others = frozenset(j for j in range(len(scene.views)) if j != i)
+        params = select(state, [str(p) for p in paths], (), others)
+        frags = held[i].geometry.frags
+        tri, mask = np.asarray(frags.tri), load_mask(scene, i)
+        if mask is not None:
+            tri = tri[mask.reshape(-1)[np.asarray(frags.pixel)]]
+        materials = np.unique(scene.mesh.triangle_material[np.unique(tri)])
+        check_exposure_gauge(scene, state, params,
+                             {i: [scene.mesh.material_names[m] for m in materials]})
 
 
 def one_view(scene, index: int):
