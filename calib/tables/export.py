@@ -138,7 +138,9 @@ def to_md(table: dict) -> str:
                    f"{fit.get('date', '?')}: status {fit.get('status', '?')}, "
                    f"{fit.get('steps', '?')} steps, loss {fit.get('loss', '?')}")
         for key, what in (("image_errors", "image errors"),
-                          ("holdout_errors", "held-out image errors")):
+                          ("holdout_errors", "held-out image errors"),
+                          ("holdout_nuisance_errors",
+                           "held-out image errors with their own nuisance values fitted")):
             if fit.get(key):
                 out.append(f"- {what}: {error_text(fit[key])}")
         out += [f"- target `{t.get('path')}` sha256 `{t.get('sha256')}`"
