@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-OPTIONS = ("free", "tie", "loss", "solver", "full", "dtype", "prior", "max_steps")
+OPTIONS = ("free", "tie", "loss", "solver", "full", "dtype", "prior", "max_steps", "nuisance")
 
 
 def _flat(d: dict, prefix: str = "") -> dict:
