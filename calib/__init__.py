@@ -9,6 +9,7 @@ The stages, one package each: calib.problem (what is fitted to what), calib.solv
 calib.results (what the fit can tell, and its record), calib.tables (presets in, parameter
 tables out, the fit record's files), calib.check (regression checks: `calib.compare`, and
 `calib.testing`'s assertions). `calib.fit.fit` runs them in order; the `calib` command prints its result.
+calib.batch fits many target sets of one scene in one program (`calib.fit_many`).
 """
 
 __version__ = "0.2.0"
@@ -20,6 +21,7 @@ from ._lazy import lazy  # noqa: E402
 _EXPORTS = {
     **dict.fromkeys(("Comparison", "compare"), ".check"),
     **dict.fromkeys(("Fit", "fit"), ".fit"),
+    "fit_many": ".batch",
     **dict.fromkeys(("DEFAULT_FREE", "FitError", "FitWarning", "ParamError", "ParamPath",
                      "Params", "PathError", "Pattern", "Problem", "State", "all_paths",
                      "make_state", "match", "select", "setup"), ".problem"),
@@ -31,7 +33,7 @@ _EXPORTS = {
 __all__ = [
     "Comparison", "DEFAULT_FREE", "Diagnosis", "Fit", "FitError", "FitWarning", "ParamError", "ParamPath",
     "Params", "PathError", "Pattern", "Problem", "Solution", "SolveError", "State",
-    "all_paths", "compare", "diagnose", "fit", "initial_values", "make_state", "match", "select", "setup",
+    "all_paths", "compare", "diagnose", "fit", "fit_many", "initial_values", "make_state", "match", "select", "setup",
     "solve", "testing", "thesis_prior",
 ]
 lazy(__name__, _EXPORTS)

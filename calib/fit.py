@@ -136,12 +136,7 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
     Returns a Fit: problem, solution, start, diagnosis, images, outliers, holdout,
     holdout_images, notes, failure, options, and the properties scene, values, state, success
     (help(calib.Fit), docs/api.md)."""
-    start_given = start
-    prior_name = prior if isinstance(prior, str) or prior is None else "state"
-    if isinstance(prior, str):
-        if prior not in PRIORS:
-            raise ValueError(f"prior {prior!r}; valid: {', '.join(PRIORS)}")
-        prior = thesis_prior(scene)
+    prior, prior_name = prior_of(scene, prior)
     problem = setup(scene, list(free), list(tie), targets=targets, masks=masks, loss=loss,
                     reduce=False if full else None, dtype=dtype, prior=prior,
                     prior_weight=prior_weight)
@@ -150,37 +145,74 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
     compile_ahead(problem, solver, max_steps, progress=progress)
     images_ahead(problem, held)
     linearize_ahead(problem)
-    if isinstance(start, bool):
-        start = initial_values(problem) if start else problem.params.start_values()
+    start_values = start_of(problem, start)
     solve_from = lambda x: solve(problem, solver, max_steps, start=x, progress=progress)
     # (the outlier refit and the record start where the kept solve started)
-    solution, start, note = best_of_starts(problem, solve_from(start), start, solve_from)
-    notes = [note] if note else []
+    solution, start_values, note = best_of_starts(problem, solve_from(start_values),
+                                                  start_values, solve_from)
     images, held_images = fitted_images(problem, solution.state, held)
     found = None
     if solution.success and outliers:
         found = find(solution, images)
         if found.excluded:
-            solution = refit(solution, found, start, max_steps=max_steps, progress=progress)
-            problem = solution.problem
-            images, held_images = fitted_images(problem, solution.state, held)
+            solution = refit(solution, found, start_values, max_steps=max_steps,
+                             progress=progress)
+            images, held_images = fitted_images(solution.problem, solution.state, held)
+    options = fit_options(free, tie, loss, full, dtype, prior_name, prior_weight, solver,
+                          max_steps, start, outliers, profile, targets is not None)
+    return concluded(solution, start_values, images, held, held_images, found,
+                     [note] if note else [], options)
+
+
+def prior_of(scene: Scene, prior) -> tuple:
+    """(the prior State or None, its name for the record): "thesis" is the thesis' constants
+    (`thesis_prior`); ValueError for another name."""
+    if isinstance(prior, str):
+        if prior not in PRIORS:
+            raise ValueError(f"prior {prior!r}; valid: {', '.join(PRIORS)}")
+        return thesis_prior(scene), prior
+    return prior, None if prior is None else "state"
+
+
+def fit_options(free, tie, loss, full, dtype, prior_name, prior_weight, solver, max_steps,
+                start, outliers, profile, targets_given: bool) -> dict:
+    """The options a fit ran with, as its record keeps them (Fit.options)."""
+    return {"free": list(free), "tie": list(tie), "loss": loss, "full": full,
+            "dtype": str(np.dtype(dtype)), "prior": prior_name, "prior_weight": prior_weight,
+            "solver": solver, "max_steps": max_steps,
+            "start": start if isinstance(start, bool) else "values",
+            "outliers": outliers, "profile": profile,
+            "targets": "given" if targets_given else "scene"}
+
+
+def start_of(problem: Problem, start) -> np.ndarray:
+    """The physical start values `fit`'s `start` names: the shininess scan (True), the
+    scene's values (False), or the given values."""
+    if isinstance(start, bool):
+        return initial_values(problem) if start else problem.params.start_values()
+    return start
+
+
+def concluded(solution, start, images, held: dict, held_images: dict, found, notes: list,
+              options: dict) -> Fit:
+    """The Fit of a finished solve: the check that it is a fit (`degenerate`), the diagnosis
+    (with the profiles where options["profile"] and the solve converged), the codec's
+    intervals for JPEG targets, the errors of the held-out views (`held`: their Shots,
+    `held_images` their fitted images). images: the fitted views' images."""
+    problem = solution.problem
     # (a solve that did not converge is diagnosed where it stopped; profiles there say little)
     failure = None if not solution.success else degenerate(problem, solution.state, images)
     if failure:
         solution = replace(solution, status="degenerate", success=False,
                            stages=solution.stages + [failure])
-    diagnosis = diagnose(solution, images=images, profile=profile and solution.success)
+    diagnosis = diagnose(solution, images=images,
+                         profile=options["profile"] and solution.success)
     result = Fit(problem, solution, np.asarray(start), diagnosis, images, found, notes=notes,
-                 failure=failure, options={
-        "free": list(free), "tie": list(tie), "loss": loss, "full": full,
-        "dtype": str(np.dtype(dtype)), "prior": prior_name, "prior_weight": prior_weight,
-        "solver": solver, "max_steps": max_steps,
-        "start": start_given if isinstance(start_given, bool) else "values",
-        "outliers": outliers, "profile": profile, "targets": "scene" if targets is None else "given"})
+                 failure=failure, options=options)
     if result.success and any(codecs_of(problem)):     # JPEG targets: the codec's intervals
         result = with_codec_intervals(result)
     for i, image in held_images.items():
-        target = load_target(scene, i)
+        target = load_target(problem.scene, i)
         shown = target.display(float(solution.state.views[i].exposure))
         covered = held[i].geometry.frags.coverage()
         result.holdout[i] = image_errors(image, shown, target.counted, covered)

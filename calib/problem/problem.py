@@ -104,9 +104,20 @@ class Problem:
             if counted is not None:
                 t = replace(t, counted=np.asarray(counted[i], bool))
             new[i] = t
+        return self._prepared(new, keep_slots=self.reduce)
+
+    def with_loaded(self, targets) -> "Problem":
+        """The Problem `setup` gives for the same scene and options on other loaded targets
+        (per fitted view, a Target as `load_target` returns it, with its own counted pixels):
+        each view's statistics prepared again from its kept rasterization."""
+        return self._prepared(list(targets), keep_slots=False)
+
+    def _prepared(self, new: list, keep_slots: bool) -> "Problem":
+        """The views prepared for the Targets `new`; keep_slots: the reduced rows keep this
+        problem's triangles (zero rows where no counted pixel is left)."""
         views = tuple(prepare_view(v.geometry, v.eye, v.center, v.key, t, self.exposure(i),
                                    v.weight, v.index, v.linear is not None,
-                                   np.unique(v.geometry.frags.tri[v.sel]) if self.reduce else None)
+                                   np.unique(v.geometry.frags.tri[v.sel]) if keep_slots else None)
                       for i, (v, t) in enumerate(zip(self.views, new)))
         return replace(self, views=views, targets=tuple(new))
 
@@ -180,13 +191,7 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
         key = generic_key(lighting) if generic else lighting_key(lighting, keep)
         data = prepare_view(prepare(scene, i), cam.eye, cam.center, key, target,
                             view.exposure, view.weight / mean_weight, i, i in exposed)
-        if len(data.sel) == 0:
-            raise FitError(f"{name}: views[{i}]: no counted pixel shows the scene (mask and "
-                           "geometry do not overlap)")
-        check_saturation(np.asarray(data.target), i, target.source or name)
-        tris = np.asarray(data.geometry.frags.tri)[np.asarray(data.sel)]
-        shown[i] = [scene.mesh.material_names[m]
-                    for m in np.unique(scene.mesh.triangle_material[np.unique(tris)])]
+        shown[i] = check_prepared(scene, data, i, target.source or name)
         views.append(data)
         loaded.append(target)
     check_exposure_gauge(scene, state, params, shown)
@@ -198,13 +203,28 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
                    prior_pair, grouped)
 
 
+def check_prepared(scene: Scene, data: ViewData, i: int, where) -> list[str]:
+    """FitError where no counted pixel of fitted view i (prepared as `data`) shows the scene,
+    and `check_saturation` of its counted target values (`where`: the target's file or the
+    scene's); returns the names of the materials its counted pixels show (what
+    `check_exposure_gauge` reads)."""
+    if len(data.sel) == 0:
+        raise FitError(f"{scene.path or 'scene'}: views[{i}]: no counted pixel shows the scene "
+                       "(mask and geometry do not overlap)")
+    check_saturation(np.asarray(data.target), i, where, stacklevel=4)
+    tris = np.asarray(data.geometry.frags.tri)[np.asarray(data.sel)]
+    return [scene.mesh.material_names[m]
+            for m in np.unique(scene.mesh.triangle_material[np.unique(tris)])]
+
+
 def saturated_fraction(y: np.ndarray) -> float:
     """The fraction of display values `y` (..., 3) at 0 or 1 (8-bit 0 or 255)."""
     y = np.asarray(y)
     return float(np.mean((y >= 254.5 / 255) | (y <= 0.5 / 255))) if y.size else 0.0
 
 
-def check_saturation(y: np.ndarray, i: int, where, exposure: float | None = None) -> None:
+def check_saturation(y: np.ndarray, i: int, where, exposure: float | None = None,
+                     stacklevel: int = 3) -> None:
     """FitError where the counted display values `y` (..., 3) of view i are all but
     saturated, a FitWarning where half are; `exposure`: the fitted one, where it moved."""
     saturated = saturated_fraction(y)
@@ -215,4 +235,5 @@ def check_saturation(y: np.ndarray, i: int, where, exposure: float | None = None
                        "information")
     if saturated >= SATURATED_WARN:
         warnings.warn(f"{where}: views[{i}]: {saturated:.1%} of the target's channels are "
-                      f"saturated{at}; those pixels constrain little", FitWarning, stacklevel=3)
+                      f"saturated{at}; those pixels constrain little", FitWarning,
+                      stacklevel=stacklevel)

@@ -62,10 +62,20 @@ def refit(result, outliers: Outliers, start=None, **solve_args):
     `calib.solve.least_squares`."""
     if not outliers.excluded:
         return result
+    return joined(result, solve(without(result, outliers), result.solver, start=start,
+                                **solve_args))
+
+
+def without(result, outliers: Outliers):
+    """`result`'s Problem counting none of the `outliers`' pixels."""
     problem = result.problem
-    counted = [c & ~m for c, m in zip(problem.counted, outliers.masks)]
-    again = solve(problem.with_targets(counted=counted), result.solver, start=start,
-                  **solve_args)
+    return problem.with_targets(counted=[c & ~m for c, m in zip(problem.counted,
+                                                                outliers.masks)])
+
+
+def joined(result, again):
+    """The Solution `again` (the refit) counting `result`'s solve too: steps, seconds, cost
+    histories and stages."""
     return replace(again, steps=result.steps + again.steps,
                    compile_s=result.compile_s + again.compile_s,
                    run_s=result.run_s + again.run_s, history=result.history + again.history,

@@ -10,10 +10,12 @@ with a cache folder (calib.solve.programs); compile and run times are reported a
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import threading
 import time
 import weakref
+from collections import OrderedDict
 from dataclasses import dataclass, field, replace
 
 import jax
@@ -47,15 +49,36 @@ class Config:
 
 
 _CONFIGS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_BY_READS: OrderedDict = OrderedDict()   # (spec, grouped, what the rows read) -> Config
+KEPT_CONFIGS = 64
+
+
+def _reads(problem) -> str:
+    """A digest of the material ids every residual unit of `problem` reads: problems that
+    agree on it (the same scene and counted pixels, other targets) have one Config."""
+    h = hashlib.sha256()
+    for view in problem.views:
+        ids, per = grouping.unit_materials(view, problem.reduce)
+        ids = np.ascontiguousarray(ids)
+        h.update(repr((view.geometry.material_names, ids.shape, ids.dtype.str, per)).encode())
+        h.update(ids.tobytes())
+    return h.hexdigest()
 
 
 def config(problem) -> Config:
-    """The Config of `problem` (its column groups are found once per problem)."""
+    """The Config of `problem` (its column groups are found once per problem, and once for
+    all problems whose rows read the same materials: fits of other targets of a scene)."""
     if problem not in _CONFIGS:
-        touch = grouping.touches(problem.params)
-        colors, classes = grouping.coloring(touch, problem.views, problem.reduce)
-        _CONFIGS[problem] = Config(problem.spec, touch, colors if problem.grouped else None,
-                                   classes)
+        key = (problem.spec, problem.grouped, _reads(problem))
+        found = _BY_READS.get(key)
+        if found is None:
+            touch = grouping.touches(problem.params)
+            colors, classes = grouping.coloring(touch, problem.views, problem.reduce)
+            found = Config(problem.spec, touch, colors if problem.grouped else None, classes)
+            _BY_READS[key] = found
+            while len(_BY_READS) > KEPT_CONFIGS:
+                _BY_READS.popitem(last=False)
+        _CONFIGS[problem] = found
     return _CONFIGS[problem]
 
 
@@ -216,12 +239,19 @@ def solve(problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
     targets of the same scene (`Problem.with_targets`) compiles nothing (compile_s = 0); with
     a cache folder (calib.solve.programs) a later process neither traces nor compiles it."""
     first = _solve(problem, solver, max_steps, rtol, atol, start, progress)
-    if not (polish and first.status in MAX_STEPS):
+    return polished(first, max_steps, rtol, progress) if polish else first
+
+
+def polished(first: Solution, max_steps: int = 200, rtol: float = 1e-6,
+             progress=None) -> Solution:
+    """`first` (a Solution of `fit_program`), or where it ran out of steps, L-BFGS-B from
+    where it stopped (see `solve`), both solves counted."""
+    if first.status not in MAX_STEPS:
         return first
-    more = _bounded(problem, first.values, max_steps, rtol, progress)
+    more = _bounded(first.problem, first.values, max_steps, rtol, progress)
     return replace(more, steps=first.steps + more.steps, compile_s=first.compile_s +
                    more.compile_s, run_s=first.run_s + more.run_s, start_cost=first.start_cost,
-                   solver=solver, history=first.history + more.history,
+                   solver=first.solver, history=first.history + more.history,
                    stages=first.stages + more.stages)
 
 
@@ -271,7 +301,8 @@ def _bounded(problem, start, max_steps, rtol, progress) -> Solution:
                     [f"l-bfgs-b (bounds as they are): {status} after {int(res.nit)} steps"])
 
 
-def _static(problem, solver, max_steps, rtol, atol, progress) -> tuple:
+def program_static(problem, solver="lm", max_steps=200, rtol=1e-6, atol=1e-8,
+                   progress=None) -> tuple:
     """The static argument of `fit_program` for a solve of `problem`."""
     return (config(problem), solver, max_steps, rtol, atol, progress is not None)
 
@@ -284,24 +315,30 @@ def compile_ahead(problem, solver: str = "lm", max_steps: int = 200, rtol: float
             or max_steps < 1:
         return
     u0 = jnp.zeros(problem.params.size, problem.dtype)
-    ahead(fit_program, _static(problem, solver, max_steps, rtol, atol, progress), u0,
+    ahead(fit_program, program_static(problem, solver, max_steps, rtol, atol, progress), u0,
           problem.data, jnp.asarray(0, jnp.int32), persist=progress is None)
 
 
-def _solve(problem, solver, max_steps, rtol, atol, start, progress) -> Solution:
-    """One compiled solve with `solver` (see `solve`)."""
+def start_u(problem, solver: str, max_steps: int, start=None) -> jax.Array:
+    """The unconstrained start u0 of a solve of `problem` from physical `start` (default the
+    scene's values); SolveError for an unknown solver, a bad max_steps or bad start values."""
     if solver not in SOLVERS:
         raise SolveError(f"solver {solver!r}; valid: {', '.join(SOLVERS)}")
     if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
         raise SolveError(f"max_steps = {max_steps!r}: must be an integer >= 1")
-    params, dtype = problem.params, problem.dtype
+    params = problem.params
     start = params.start_values() if start is None else np.asarray(start, np.float64)
     if start.shape != (params.size,) or not np.all(np.isfinite(start)):
         raise SolveError(f"start values: expected {params.size} finite numbers, got "
                          f"{start.shape} {'with non-finite values' if start.size else ''}")
-    u0 = jnp.asarray(params.u_of(start), dtype)
+    return jnp.asarray(params.u_of(start), problem.dtype)
+
+
+def _solve(problem, solver, max_steps, rtol, atol, start, progress) -> Solution:
+    """One compiled solve with `solver` (see `solve`)."""
+    u0 = start_u(problem, solver, max_steps, start)
     data = problem.data
-    static = _static(problem, solver, max_steps, rtol, atol, progress)
+    static = program_static(problem, solver, max_steps, rtol, atol, progress)
     history = []
     with _LOCK:
         token = next(_TOKENS)
@@ -312,16 +349,25 @@ def _solve(problem, solver, max_steps, rtol, atol, start, progress) -> Solution:
         t0 = time.perf_counter()
         program = compiled(fit_program, static, u0, data, tok, persist=progress is None)
         t1 = time.perf_counter()
-        u, code, steps, cost, start_cost = jax.block_until_ready(program(u0, data, tok))
+        out = jax.block_until_ready(program(u0, data, tok))
         t2 = time.perf_counter()
     finally:
         _SINKS.pop(token, None)
+    return solution_of(problem, solver, out, t1 - t0, t2 - t1, history)
+
+
+def solution_of(problem, solver: str, out, compile_s: float, run_s: float,
+                history=()) -> Solution:
+    """The Solution of `fit_program`'s outputs `out` (u, code, steps, cost, start cost) for
+    `problem`."""
+    u, code, steps, cost, start_cost = out
+    params = problem.params
     values = params.values(np.asarray(u, np.float64))
     code = int(code)
     status = RESULT_NAMES[code] if code < len(RESULT_NAMES) else "failed"
-    return Solution(problem, values, state_of(params, values, dtype), status, code == 0,
-                    int(steps), t1 - t0, t2 - t1, float(cost) + problem.const,
-                    float(start_cost) + problem.const, solver, history,
+    return Solution(problem, values, state_of(params, values, problem.dtype), status, code == 0,
+                    int(steps), compile_s, run_s, float(cost) + problem.const,
+                    float(start_cost) + problem.const, solver, list(history),
                     [f"{solver}: {status} after {int(steps)} steps"])
 
 

@@ -157,6 +157,17 @@ def _header_size(path: Path, head: bytes) -> tuple[int, int] | None:
         return None
 
 
+def image_size(path) -> tuple[int, int] | None:
+    """(width, height) of an image file from its header, without decoding its pixels; None
+    where the file cannot be read or its header says nothing (`read_image` then says why)."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(25)
+        return _header_size(Path(path), head)
+    except Exception:  # noqa: BLE001  (reading it later names the problem)
+        return None
+
+
 def _read_png16(path: Path) -> np.ndarray:
     """A 16-bit PNG as (H, W, C) uint16: imageio's default PNG plugin (Pillow) would
     return 8 bits of it."""
