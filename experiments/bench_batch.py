@@ -1,7 +1,10 @@
-"""Benchmark: where a fit's time goes, stage by stage, cold and warm, for two code trees.
+"""Benchmark: where a fit's time goes, stage by stage, cold and warm, for two code trees; and
+many fits of one scene, one after another against one batch.
 
     python experiments/bench_batch.py --section stages [--before /tmp/before] [--repeat 3]
                                       [--scene examples/references/masonry/scene.toml]
+    python experiments/bench_batch.py --section many [--trials 1 4 16 64] [--lockstep 1 all]
+                                      [--sequential-max 64]
 
 stages: `calib.fit.fit` of the scene (the default free set), in a fresh process per code tree
 (this checkout, and with --before another checkout of the project, e.g. a
@@ -22,6 +25,16 @@ and is split into *compile* (tracing, lowering and XLA compilation, the union of
 JAX reports for them, on any thread: a program compiled ahead on the background thread counts
 in the stage that runs meanwhile) and *run* (the rest). The trees' fitted values and the largest
 difference between them are reported too. Figures go to --out (JSON) and stdout as a table.
+
+many: noise trials of the scene's fitted targets (each view's target plus Gaussian noise of
+--sigma, in its stored values: linear radiance for the references, clipped at 0), fitted in a
+fresh process without a persistent compilation cache. One fit first compiles the single fit's
+programs. Then per N of --trials: a sequential loop of `calib.fit` over N trials, and
+`calib.fit_many` of the same N trials (per --lockstep: 1, or "all" members in one vmap), each
+split into compile and run as above. Fits per second are N over the run seconds and over the
+wall seconds; the batch's members are compared with the loop's fits (largest relative value
+difference, statuses). Beyond --sequential-max trials the loop is not run: its figures are
+extrapolated from the largest N it ran, at its per-fit run time (marked).
 """
 
 from __future__ import annotations
@@ -272,14 +285,30 @@ def imports_table(out: dict) -> str:
     return "\n".join(lines)
 
 
+# --------------------------------------------------------------------------- many
+def section_many(a) -> dict:
+    """The loop of fits against the batch (experiments/bench_many.py)."""
+    from bench_many import section
+
+    return section(a)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--section", choices=("stages", "imports"), nargs="+",
+    ap.add_argument("--section", choices=("stages", "imports", "many"), nargs="+",
                     default=["stages", "imports"])
     ap.add_argument("--scene", type=Path, default=SCENE)
     ap.add_argument("--before", type=Path, help="another checkout to time side by side")
     ap.add_argument("--repeat", type=int, default=3, help="warm fits (median)")
     ap.add_argument("--out", type=Path, help="JSON with every figure")
+    ap.add_argument("--trials", type=int, nargs="+", default=[1, 4, 16, 64],
+                    help="many: batch sizes N")
+    ap.add_argument("--lockstep", nargs="+", default=["1"],
+                    help="many: members solved at once (an integer, or 'all')")
+    ap.add_argument("--sigma", type=float, default=0.005,
+                    help="many: the trials' Gaussian noise, in the targets' stored values")
+    ap.add_argument("--sequential-max", type=int, default=64,
+                    help="many: the largest N the sequential loop runs (beyond: extrapolated)")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.child:

@@ -6,9 +6,9 @@ The scene is examples/scenes/highlight.toml at 48x48, its material at OpenGL's d
 members are noise trials of its 8-bit frame (Gaussian, 2/255, rounded to 8 bits) and one
 target no such sphere can make: the frame in a saturated red (twice as bright, green and blue
 at a tenth), where LM creeps along a kink at the color bounds and L-BFGS-B after it runs out
-of steps too (it takes more than 30; the trials take at most 25). Every batch runs 5 members
-with max_steps 30 and the members in lockstep (one `jax.vmap`), so one program serves them
-all.
+of steps too (it takes more than 30; the trials take at most 25). The batches run 5 members
+with max_steps 30, all in lockstep (one `jax.vmap`), so one program serves them; one batch
+runs the default (one member at a time in the program).
 """
 
 import numpy as np
@@ -125,14 +125,15 @@ def test_a_member_that_diverges_leaves_the_others_alone(job, batch):
 
 def test_multi_start_from_start_vectors_on_the_scenes_own_target(small_fit, batch):
     """targets=None: every member fits the scene file's target, each from its row of starts,
-    as calib.fit with that start does."""
+    as calib.fit with that start does; with the default lockstep (one member at a time in
+    the program, on a CPU)."""
     from model import load_scene
 
     fitted = load_scene(small_fit)
     base = batch[1][0]
     rng = np.random.default_rng(3)
     starts = np.clip(base.values + 0.05 * rng.standard_normal((N, base.values.size)), 0.01, None)
-    fits = calib.fit_many(fitted, starts=starts, max_steps=MAX_STEPS, lockstep=N)
+    fits = calib.fit_many(fitted, starts=starts, max_steps=MAX_STEPS)
     for row, many in zip(starts, fits[:2]):
         one = calib.fit(fitted, start=row, max_steps=MAX_STEPS)
         assert many.solution.status == one.solution.status

@@ -9,7 +9,8 @@ the members itself.
 Inside the program the members go `lockstep` at a time through `jax.vmap`, the groups one
 after another in a loop whose count is an argument (`lax.fori_loop` over ceil(n / lockstep)
 groups). So a program built for `capacity` members runs any number up to it (a refit of some
-of them reuses the first solve's program) and computes only the groups that hold members. A
+of them reuses the first solve's program) and computes only the groups that hold members;
+capacities are powers of two (`bucket`), so batches of similar size share a program too. A
 vmapped `while_loop` runs until the slowest member of its group is done; the others are
 masked (computed, their state kept), so lockstep > 1 costs a group its slowest member's steps.
 Each member's outputs are its own: nothing in the program reduces over members, so a member
@@ -65,6 +66,13 @@ def _program(spec, groups, args):
     return jax.lax.fori_loop(0, groups, group, out)
 
 
+def bucket(n: int) -> int:
+    """The capacity a program for n members is built with: the next power of two, so that
+    batches of 5 to 8 members share one program (the groups past the members are not run;
+    only the stacked inputs are padded)."""
+    return 1 << max(int(n) - 1, 0).bit_length()
+
+
 def _dtype(x) -> np.dtype:
     return np.dtype(x.dtype) if hasattr(x, "dtype") else np.result_type(x)
 
@@ -112,15 +120,15 @@ class Mapped:
 
     def ahead(self, members: list, capacity: int | None = None) -> None:
         """Start compiling the program `run` would take for these members (their shapes)."""
-        spec, args, groups = self._stacked(members, capacity or len(members))
+        spec, args, groups = self._stacked(members, bucket(capacity or len(members)))
         ahead(_program, spec, groups, args)
 
     def run(self, members: list, capacity: int | None = None) -> tuple[list, float, float]:
         """(per member its outputs (numpy), compile seconds, run seconds) of fn over
         `members` (each its args tuple, of one structure and shapes), in one program built
-        for `capacity` members (default: as many as given; more members than that are run
-        `capacity` at a time)."""
-        capacity = capacity or len(members)
+        for `bucket(capacity)` members (default: as many as given; more members than that
+        are run that many at a time)."""
+        capacity = bucket(capacity or len(members))
         outs, compile_s, run_s = [], 0.0, 0.0
         for at in range(0, len(members), capacity):
             part = members[at:at + capacity]
