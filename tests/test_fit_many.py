@@ -155,6 +155,22 @@ def test_a_target_of_another_size_is_refused_naming_the_member(job, monkeypatch)
         calib.fit_many(fitted, targets=[members[0]])
 
 
+def test_an_unusable_target_is_refused_naming_its_member(job):
+    """A white target (every channel saturated: calib.fit refuses it) is refused before any
+    solve, naming the member, whether it is the first (the one setup prepares) or a later one;
+    an option error names none."""
+    fitted, _, members = job
+    white = np.ones_like(members[0])
+    for position in (0, 2):
+        targets = [[t] for t in members[:3]]
+        targets[position] = [white]
+        with pytest.raises(calib.FitError, match=rf"^targets\[{position}\]: .*100\.0% of the "
+                           "target's channels on the scene are saturated"):
+            calib.fit_many(fitted, targets=targets)
+    with pytest.raises(calib.FitError, match="^loss 'l1'; valid"):
+        calib.fit_many(fitted, targets=[[t] for t in members[:2]], loss="l1")
+
+
 def test_bad_starts_and_counts_are_refused(job, small_fit, tmp_path):
     from model import load_scene
 
