@@ -28,12 +28,13 @@ difference between them are reported too. Figures go to --out (JSON) and stdout 
 
 many: noise trials of the scene's fitted targets (each view's target plus Gaussian noise of
 --sigma, in its stored values: linear radiance for the references, clipped at 0), fitted in a
-fresh process without a persistent compilation cache. One fit first compiles the single fit's
-programs. Then per N of --trials: a sequential loop of `calib.fit` over N trials, and
-`calib.fit_many` of the same N trials (per --lockstep: 1, or "all" members in one vmap), each
-split into compile and run as above. Fits per second are N over the run seconds and over the
-wall seconds; the batch's members are compared with the loop's fits (largest relative value
-difference, statuses). Beyond --sequential-max trials the loop is not run: its figures are
+fresh process without a persistent compilation cache (experiments/bench_many.py). One fit
+first compiles the single fit's programs. Then per N of --trials: a sequential loop of
+`calib.fit` over N trials (warm), and `calib.fit_many` of the same N trials (per --lockstep:
+1, or "all" members in one vmap) twice: cold (its program for N members compiled) and warm;
+compile is cold minus warm. Fits per second are N over the warm seconds; the batch's members
+are compared with the loop's fits (largest relative value difference, statuses). Beyond
+--sequential-max trials the loop is not run: its figures are
 extrapolated from the largest N it ran, at its per-fit run time (marked).
 """
 

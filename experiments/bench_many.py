@@ -28,7 +28,9 @@ def _spans(clock: Clock, fn):
 
 def many_child(scene_path: Path, trials: list, lockstep: list, sigma: float,
                sequential_max: int) -> dict:
-    """Run in a fresh process: the sequential loop and the batch per N (see the module)."""
+    """Run in a fresh process: the sequential loop and the batch per N (see the module): the
+    loop runs warm (the first fit compiled its programs); each batch runs twice, cold (its
+    program for N members compiled) and warm (the same call again)."""
     import numpy as np
     from jax._src import monitoring
 
@@ -46,24 +48,22 @@ def many_child(scene_path: Path, trials: list, lockstep: list, sigma: float,
     _, first = _spans(clock, lambda: calib.fit(scene, targets=pool[0]))
     out = {"first_fit": first, "rows": []}
     for n in trials:
-        row = {"n": n}
+        row, singles = {"n": n}, None
         if n <= sequential_max:
             singles, row["sequential"] = _spans(
                 clock, lambda: [calib.fit(scene, targets=t) for t in pool[:n]])
-        else:
-            singles = None
         for width in lockstep:
             k = n if width == "all" else int(width)
-            fits, row[f"batch lockstep {width}"] = _spans(
-                clock, lambda: calib.fit_many(scene, targets=pool[:n], lockstep=k))
+            batch = lambda: calib.fit_many(scene, targets=pool[:n], lockstep=k)
+            _, cold = _spans(clock, batch)
+            fits, warm = _spans(clock, batch)
+            row[f"batch {width}"] = {"cold": cold, "warm": warm}
             if singles is not None:
-                rel = max(float(np.max(np.abs(a.values - b.values) /
-                                       np.maximum(np.abs(a.values), 1e-12)))
-                          for a, b in zip(singles, fits))
-                row[f"agreement lockstep {width}"] = {
-                    "max_relative_difference": rel,
-                    "same_status": sum(a.solution.status == b.solution.status
-                                       for a, b in zip(singles, fits))}
+                row[f"batch {width}"]["max_relative_difference"] = max(
+                    float(np.max(np.abs(a.values - b.values) / np.abs(a.values)))
+                    for a, b in zip(singles, fits))
+                row[f"batch {width}"]["same_status"] = sum(
+                    a.solution.status == b.solution.status for a, b in zip(singles, fits))
         row["statuses"] = sorted({f.solution.status for f in fits})
         out["rows"].append(row)
         print(json.dumps(row), file=sys.stderr, flush=True)
@@ -71,27 +71,27 @@ def many_child(scene_path: Path, trials: list, lockstep: list, sigma: float,
 
 
 def many_table(result: dict, lockstep: list) -> str:
-    """Markdown: per N, the loop's and each batch's compile and run seconds and fits per
-    second (of the run time), and the batch's gain over the loop (of run and of wall time)."""
+    """Markdown: per N, the loop's run seconds and fits per second; per batch, its compile
+    (cold minus warm wall) and run (warm) seconds, fits per second (warm), and its gain over
+    the loop warm and cold (the batch's compile included)."""
     done = [r for r in result["rows"] if "sequential" in r]
-    per_fit = done[-1]["sequential"]["run"] / done[-1]["n"] if done else float("nan")
-    lines = ["| N | loop compile, run (s) | loop fits/s | " + " | ".join(
-        f"batch ({w}) compile, run (s) | fits/s | gain run, wall" for w in lockstep) + " |",
+    per_fit = done[-1]["sequential"]["wall"] / done[-1]["n"] if done else float("nan")
+    lines = ["| N | loop (s) | loop fits/s | " + " | ".join(
+        f"batch ({w}) compile, run (s) | fits/s | gain warm, cold" for w in lockstep) + " |",
         "|---:|" + "---:|" * (2 + 3 * len(lockstep))]
     for r in result["rows"]:
         n, seq = r["n"], r.get("sequential")
-        est = seq is None
-        seq = seq or {"compile": 0.0, "run": per_fit * n, "wall": per_fit * n}
-        cells = [str(n), f"{seq['compile']:.1f}, {seq['run']:.1f}" + (" (extrapolated)" * est),
-                 f"{n / seq['run']:.2f}"]
+        loop = seq["wall"] if seq else per_fit * n
+        cells = [str(n), f"{loop:.1f}" + (" (extrapolated)" if seq is None else ""),
+                 f"{n / loop:.2f}"]
         for w in lockstep:
-            b = r[f"batch lockstep {w}"]
-            cells += [f"{b['compile']:.1f}, {b['run']:.1f}", f"{n / b['run']:.2f}",
-                      f"{seq['run'] / b['run']:.2f}x, {seq['wall'] / b['wall']:.2f}x"]
+            cold, warm = r[f"batch {w}"]["cold"]["wall"], r[f"batch {w}"]["warm"]["wall"]
+            cells += [f"{cold - warm:.1f}, {warm:.1f}", f"{n / warm:.2f}",
+                      f"{loop / warm:.2f}x, {loop / cold:.2f}x"]
         lines.append("| " + " | ".join(cells) + " |")
     first = result["first_fit"]
-    lines.append(f"\n(the process's first fit: {first['compile']:.1f} s compiling, "
-                 f"{first['run']:.1f} s running)")
+    lines.append(f"\n(the process's first fit: {first['wall']:.1f} s, of which "
+                 f"{first['compile']:.1f} s compiling)")
     return "\n".join(lines)
 
 

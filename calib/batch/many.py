@@ -67,10 +67,11 @@ def fit_many(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, starts=No
     `max_steps`, a member that runs out goes on with L-BFGS-B by itself, as a single fit
     does, and the refits are grouped by the steps their first solves took.
 
-    Refused before anything runs: a member whose target or mask differs in size from the
-    viewport (FitError naming the member), starts of the wrong shape (SolveError), a batch
-    whose results would not fit in memory (BudgetError with the estimate and the limit;
-    fewer members are solved at once where the lockstep group would not)."""
+    Refused before anything is read: a member whose target or mask differs in size from the
+    viewport (FitError naming the member), a batch whose results would not fit in memory
+    (BudgetError with the estimate and the limit; fewer members are solved at once where
+    the lockstep group would not). Refused before any solve: starts of the wrong shape
+    (SolveError), a target calib.fit refuses (FitError naming the member)."""
     n = members.count(targets, starts)
     targets_m = members.per_member(targets, n, "targets")
     masks_m = members.per_member(masks, n, "masks")
