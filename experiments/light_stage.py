@@ -114,10 +114,20 @@ def scene_toml(size: int, exposure: float) -> str:
     return "\n".join(lines)
 
 
-def parts() -> list[dict]:
+def flat_material() -> str:
+    """Register and name MATERIAL without its texture: the same BSDF, a uniform albedo of the
+    texture's measured mean (for telling texture's share of the error)."""
+    m = {k: v for k, v in rm.MATERIALS[MATERIAL].items() if k != "albedo"}
+    m["diffuse_reflectance"] = {"type": "rgb", "value": rm.MATERIALS[MATERIAL]["albedo"]["mean"]}
+    m["sources"] = [*m["sources"][:1], "untextured: the measured mean albedo everywhere"]
+    rm.MATERIALS[MATERIAL + "_flat"] = m
+    return MATERIAL + "_flat"
+
+
+def parts(material: str = MATERIAL) -> list[dict]:
     """The Mitsuba geometry: the true sphere (fine UV sphere) and the exact box."""
     return [ms.uv_sphere(SPHERE_AT, SPHERE["radius"], FINE["segments"], FINE["rings"],
-                         MATERIAL), *ms.planar_parts(box(BOX["size"], material=MATERIAL),
+                         material), *ms.planar_parts(box(BOX["size"], material=material),
                                                      BOX_AT)]
 
 
@@ -172,6 +182,8 @@ def main(argv=None) -> None:
     ap.add_argument("--spp", type=int, default=64, help="camera samples per pixel")
     ap.add_argument("--size", type=int, default=128)
     ap.add_argument("--variant", default="auto", choices=mitsuba_variant.VARIANTS)
+    ap.add_argument("--flat", action="store_true", help="the material without its texture "
+                    "(uniform mean albedo): a control for experiments/photo_study.py")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     try:
@@ -180,8 +192,9 @@ def main(argv=None) -> None:
         sys.exit(f"light_stage.py: {e}")
     print(f"mitsuba {mi.__version__}, variant {variant}", flush=True)
     footprint = 2 * CAMERA["distance"] * np.tan(np.radians(CAMERA["fovy"]) / 2) / args.size
-    geometry = parts()
-    bsdfs = {MATERIAL: rm.bsdf(mi, MATERIAL, footprint)}
+    material = flat_material() if args.flat else MATERIAL
+    geometry = parts(material)
+    bsdfs = {material: rm.bsdf(mi, material, footprint)}
     gl = loads_scene(scene_toml(args.size, 1.0), args.out, "scene.toml")
     shots, views = [], []
     for i, d in enumerate(light_directions()):
@@ -217,7 +230,7 @@ def main(argv=None) -> None:
         camera=camera(), light=dict(type="directional", irradiance=IRRADIANCE,
                                     gl="diffuse = specular = 1, ambient 0, position = "
                                        "[direction, 0]"),
-        material=dict(reference=MATERIAL, gl_preset=MATERIAL, **rm.MATERIALS[MATERIAL]),
+        material=dict(reference=material, gl_preset=MATERIAL, **rm.MATERIALS[material]),
         objects=dict(sphere=dict(SPHERE, translate=SPHERE_AT), box=dict(BOX, translate=BOX_AT)),
         exposure=exposure, clipped_fraction_counted=float(np.mean(values > exposure)),
         encoding="viewN.png = round(65535 min(L / exposure, 1)), 16-bit RGB, linear",
