@@ -12,8 +12,9 @@ held-out shot's own light intensity fitted (`nuisance=["views[*].lights[0].diffu
 Beside them, for what is left in the error: each of the 8 fitted shots alone (the one-photo
 fit's spread), the 8 shots with GL lighting in linear light (`framebuffer_srgb`), the 8 shots
 compared as display images (the sRGB previews, `encoding = "display"`: a camera whose
-response is taken as the display's), and the 8 shots of the same set rendered without the
-texture (`--flat`). Prints the table and writes it into docs/benchmarks.md ("Photos under
+response is taken as the display's), the 8 shots with every light direction in the scene file
+turned by 2° (a chrome ball's error), and the 8 shots of the same set rendered without the
+texture (`--flat`), with Gouraud and with per-pixel (`phong`) lighting. Prints the table and writes it into docs/benchmarks.md ("Photos under
 known lights") and the figures into docs/photo_study.json.
 """
 
@@ -27,6 +28,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
@@ -38,6 +41,26 @@ FREE = ("materials.*.diffuse", "materials.*.specular", "materials.*.shininess")
 NUISANCE = ("views[*].lights[0].diffuse",)
 COUNTS = (1, 2, 4, 8)
 SECTION = "## Photos under known lights"
+TURN_DEG = 2.0        # the light-direction error of a chrome ball about 50 pixels across
+
+
+def turned_lights(scene, degrees: float = TURN_DEG, seed: int = 0):
+    """The scene with every view's light direction turned by `degrees` about a random axis
+    perpendicular to it (fixed seed): what a measured direction's error does to the fit."""
+    import jax.numpy as jnp
+
+    rng = np.random.default_rng(seed)
+    views = []
+    for v in scene.views:
+        p = np.asarray(v.lights[0]["position"], float)
+        d = p[:3] / np.linalg.norm(p[:3])
+        axis = np.cross(d, rng.normal(size=3))
+        axis /= np.linalg.norm(axis)
+        t = np.radians(degrees)
+        turned = d * np.cos(t) + np.cross(axis, d) * np.sin(t)
+        light = dict(v.lights[0], position=jnp.asarray([*turned, 0.0], jnp.float32))
+        views.append(dataclasses.replace(v, lights=(light, *v.lights[1:])))
+    return dataclasses.replace(scene, views=tuple(views))
 
 
 def subset(scene, fitted: list[int], display: bool = False):
@@ -102,10 +125,13 @@ def main(argv=None) -> None:
     singles = [run(scene, f"shot {i} alone", [i]) for i in order[1:]]
     extra = [run(dataclasses.replace(scene, framebuffer_srgb=True), "8 shots, linear light",
                  order),
-             run(scene, "8 shots, display targets", order, display=True)]
+             run(scene, "8 shots, display targets", order, display=True),
+             run(turned_lights(scene), f"8 shots, lights off by {TURN_DEG:g}°", order)]
     if args.flat:
         flat = load_scene(args.flat / "scene.toml")
-        extra.append(run(flat, "8 shots, untextured control", order))
+        extra += [run(flat, "8 shots, untextured control", order),
+                  run(dataclasses.replace(flat, shade_model="phong"),
+                      "8 shots, untextured, per-pixel lighting", order)]
     every = [rows[0], *singles]
     held = [r["held_out"]["delta_e_mean"] for r in every]
     spread = (f"One shot alone, each of the 8 in turn: held-out ΔE00 {min(held):.2f}..."
@@ -123,7 +149,9 @@ def main(argv=None) -> None:
         "*highlight* is the held-out targets' brightest 5% (calib.results.errors). *fit* is "
         "the whole `calib.fit` call, compilation included (the first fit compiles more). "
         "Below the line: the 8 shots with lighting in linear light, compared as display "
-        "images, and rendered without the texture. Figures in docs/photo_study.json.", "",
+        "images (the sRGB previews), with the scene file's light directions turned by "
+        f"{TURN_DEG:g}°, and rendered without the texture (Gouraud, then per-pixel "
+        "lighting). Figures in docs/photo_study.json.", "",
         table(rows), "|  |  |  |  |  |  |  |  |", table(extra).split("\n", 2)[2], "",
         spread, ""])
     print(doc)
