@@ -25,6 +25,7 @@ import dataclasses
 import json
 import re
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -139,7 +140,7 @@ def main(argv=None) -> None:
     print(spread)
     doc = "\n".join([
         SECTION, "", "    python experiments/light_stage.py --flat --out /tmp/photos_flat",
-        "    python experiments/photo_study.py --flat /tmp/photos_flat", "",
+        "    python experiments/photo_study.py --flat /tmp/photos_flat", "", textwrap.fill(
         "examples/photos ([photos.md](photos.md): rendered by Mitsuba 3 as a light stage "
         "would photograph, one camera, a sphere and a box of one textured gray material, one "
         "known directional light per shot, 128²) fitted jointly on the first 1, 2, 4 and 8 "
@@ -151,7 +152,7 @@ def main(argv=None) -> None:
         "Below the line: the 8 shots with lighting in linear light, compared as display "
         "images (the sRGB previews), with the scene file's light directions turned by "
         f"{TURN_DEG:g}°, and rendered without the texture (Gouraud, then per-pixel "
-        "lighting). Figures in docs/photo_study.json.", "",
+        "lighting). Figures in docs/photo_study.json.", 95), "",
         table(rows), "|  |  |  |  |  |  |  |  |", table(extra).split("\n", 2)[2], "",
         spread, ""])
     print(doc)
