@@ -35,8 +35,8 @@ from .solve import solve_ahead, solve_many
 
 def lockstep_of(lockstep, n: int) -> int:
     """Members solved in lockstep: `lockstep`, or by default one on a CPU (members one after
-    another in the program: a vmapped solve was slower per member there, docs/benchmarks.md)
-    and all of them on an accelerator."""
+    another in the program: a vmap of all members was no faster there and compiled about
+    twice as long, docs/benchmarks.md) and all of them on an accelerator."""
     if lockstep is None:
         return 1 if jax.default_backend() == "cpu" else n
     if isinstance(lockstep, bool) or not isinstance(lockstep, int) or lockstep < 1:
