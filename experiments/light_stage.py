@@ -140,8 +140,8 @@ def render_light(mi, geometry: list[dict], bsdfs: dict, direction: np.ndarray, s
     d = direction / np.linalg.norm(direction)
     emitter = {"type": "directional", "direction": (-d).tolist(),
                "irradiance": {"type": "rgb", "value": [IRRADIANCE] * 3}}
-    scene = ms._scene(mi, geometry, bsdfs, emitter)
-    rgba = ms._pass(mi, scene, camera(), size, spp * ms.POINT_SPP_DIVISOR, seed, False)
+    scene = ms.build_scene(mi, geometry, bsdfs, emitter)
+    rgba = ms.render_pass(mi, scene, camera(), size, spp * ms.POINT_SPP_DIVISOR, seed, False)
     hits = ms.first_hits(mi, scene, camera(), size)
     far = [dict(position=np.asarray(CAMERA["center"]) + 1e3 * d)]   # a point along the light
     shadow = ms.shadowed(mi, scene, hits, far)

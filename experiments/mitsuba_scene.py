@@ -140,7 +140,7 @@ def sensor(mi, view: dict, size: int, sampler: dict):
 
 
 # ----------------------------------------------------------------------------- rendering
-def _scene(mi, parts: list[dict], bsdfs: dict, emitter: dict):
+def build_scene(mi, parts: list[dict], bsdfs: dict, emitter: dict):
     """A Mitsuba scene of the parts (their BSDFs from `bsdfs` by material) and one emitter."""
     d = {"type": "scene", "light": emitter}
     for i, part in enumerate(parts):
@@ -160,9 +160,9 @@ def build_scenes(mi, parts: list[dict], footprint_m: float = 0.0, alone: bool = 
     point = {"type": "point", "position": [0.0, 0.0, 0.0],
              "intensity": {"type": "rgb", "value": [0.0] * 3}}
     env = {"type": "constant", "radiance": {"type": "rgb", "value": [0.0] * 3}}
-    return dict(lights=[_scene(mi, parts, bsdfs, point) for _ in range(5)],
-                env=_scene(mi, parts, bsdfs, env),
-                alone=[_scene(mi, [p], bsdfs, env) for p in parts] if alone else [])
+    return dict(lights=[build_scene(mi, parts, bsdfs, point) for _ in range(5)],
+                env=build_scene(mi, parts, bsdfs, env),
+                alone=[build_scene(mi, [p], bsdfs, env) for p in parts] if alone else [])
 
 
 def place_lights(mi, scenes: dict, lights: list[dict], ambient: np.ndarray) -> None:
@@ -183,7 +183,7 @@ POINT_SPP_DIVISOR = 4    # a point-light pass takes spp / 4 camera samples: only
 # footprint varies there (a point light has no sampling noise of its own)
 
 
-def _pass(mi, scene, view: dict, size: int, spp: int, seed: int, env: bool) -> np.ndarray:
+def render_pass(mi, scene, view: dict, size: int, spp: int, seed: int, env: bool) -> np.ndarray:
     """(H, W, 4) rgba of one pass: `direct`, multi-jittered pixel samples; the environment
     by BSDF sampling only (spp × ENV_BSDF_SAMPLES: cosine/GGX sampling beats uniform
     sampling of a constant emitter), a point light by emitter sampling (spp / 4)."""
@@ -203,13 +203,13 @@ def render_passes(mi, scenes: dict, view: dict, size: int, spp: int, seed: int):
     the environment-occlusion test, each at spp / 4 with one seed (16 seed + 6): the full
     environment (H, W, 3) and each part's alone (P, H, W, 3); where nothing occludes they
     are the same numbers. Without, those two are None."""
-    rgb = sum(_pass(mi, s, view, size, spp, seed * 16 + k, False)[..., :3]
+    rgb = sum(render_pass(mi, s, view, size, spp, seed * 16 + k, False)[..., :3]
               for k, s in enumerate(scenes["lights"]))
-    env = _pass(mi, scenes["env"], view, size, spp, seed * 16 + 5, True)
+    env = render_pass(mi, scenes["env"], view, size, spp, seed * 16 + 5, True)
     if not scenes["alone"]:
         return rgb + env[..., :3], env[..., 3], None, None
     n = max(1, spp // POINT_SPP_DIVISOR)
-    check = [_pass(mi, s, view, size, n, seed * 16 + 6, True)[..., :3]
+    check = [render_pass(mi, s, view, size, n, seed * 16 + 6, True)[..., :3]
              for s in [scenes["env"], *scenes["alone"]]]
     return rgb + env[..., :3], env[..., 3], check[0], np.array(check[1:])
 

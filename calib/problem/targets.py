@@ -16,7 +16,7 @@ antialiased, or a shadow mask), and, for an RGBA target, only its opaque pixels 
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import jax.numpy as jnp
@@ -40,10 +40,19 @@ class Target:
     encoding: str
     counted: np.ndarray
     source: Path | None = None
+    _shown: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def display(self, exposure: float = 1.0) -> np.ndarray:
-        """(H, W, 3) the display values GL's frame is compared with."""
-        return to_display(self.values, self.encoding, exposure, np)
+        """(H, W, 3) the display values GL's frame is compared with (read-only: computed once
+        per exposure, as every stage of a fit asks for them)."""
+        if self.encoding == "display":
+            return self.values
+        key = float(exposure)
+        if key not in self._shown:
+            shown = to_display(self.values, self.encoding, key, np)
+            shown.setflags(write=False)
+            self._shown[key] = shown
+        return self._shown[key]
 
 
 def to_display(values, encoding: str, exposure, xp=jnp):

@@ -18,7 +18,7 @@ import numpy as np
 
 from model.render import to_uint8
 
-from ..problem.color import delta_e_2000_srgb
+from ..problem.color import delta_e_2000_srgb, srgb_to_linear
 from ..solve.programs import ahead, compiled
 
 KEYS = ("rmse_255", "delta_e_mean", "delta_e_p95", "delta_e_highlight", "ssim",
@@ -61,11 +61,9 @@ def highlight(target: np.ndarray, on: np.ndarray, fraction: float = HIGHLIGHT) -
     """(H, W) bool: the brightest `fraction` of the `on` pixels of display-valued `target`
     (H, W, 3), by relative luminance (Rec. 709 weights of the sRGB-decoded values); at least
     one pixel when any is on. Ties at the threshold are all kept."""
-    import colour
-
     if not on.any():
         return on
-    lum = colour.models.RGB_COLOURSPACE_sRGB.cctf_decoding(np.asarray(target, np.float64)) \
+    lum = np.asarray(srgb_to_linear(np.asarray(target, np.float64))) \
         @ np.array([0.2126, 0.7152, 0.0722])
     k = max(1, int(round(fraction * on.sum())))
     threshold = np.sort(lum[on])[-k]
