@@ -28,3 +28,10 @@ def test_photos_scene_masks_on_gl_coverage():
         coverage = np.asarray(prepare(scene, i).frags.coverage())
         assert counted.sum() > 1000
         assert not (counted & ~coverage).any(), f"view {i}: counted pixels off the GL mesh"
+
+
+def test_photos_notebook(notebook):
+    """notebooks/photos.ipynb fits the shipped set: 8 shots jointly (held-out scores with and
+    without each shot's own lamp intensity) and shot 0 alone, and asserts that the joint fit's
+    held-out mean ΔE00 is the lower (issue 22's floor on the shipped photos)."""
+    notebook("photos.ipynb")
