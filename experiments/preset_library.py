@@ -6,7 +6,10 @@
 Fits, as `calib fit` does (start scan, LM, outliers, diagnosis), each folder of
 examples/references (experiments/references.py renders them) under the thesis' own rig and
 tessellation, so that the presets serve the thesis' renderer: every material's ambient,
-diffuse, specular and shininess free, the exposure held at the reference's. The six material
+diffuse, specular and shininess free, the exposure held at the reference's (the view's
+`exposure` in scene.toml: the storage scale times the camera exposure that clips at most 1%
+of the counted display values, experiments/reference_exposure.py), so a preset reproduces the
+reference as photographed at that camera exposure. The six material
 folders give the presets `pbr_<folder>` (model/presets_measured.toml, with provenance and
 per-value uncertainty, and examples/presets_measured.h, the C header of all of them); the
 thesis' structures (building, frame) are fitted too, to time the whole set. The time of the
@@ -102,12 +105,19 @@ def preset_entry(result: dict, index: dict) -> dict:
         "sources": reference.get("sources", []),
         "fitted_to": "the thesis rig and light model, the thesis tessellation (sphere 24x12, "
                      "box, cylinder 24), Gouraud shading, 4 views; exposure held at the "
-                     f"reference's ({index['folders'][folder]['exposure']})",
+                     f"reference's ({_exposure(index['folders'][folder])})",
         "delta_e_fit_views": round(result["fit_errors"]["delta_e_mean"], 3),
         "delta_e_held_out_views": round(result["holdout_errors"]["delta_e_mean"], 3),
         "not_identified": result["flat_profile"],
         "command": COMMAND, "date": now()}
     return {**values, "provenance": provenance, "uncertainty": uncertainty}
+
+
+def _exposure(folder: dict) -> str:
+    """The reference folder's exposure as the preset's provenance states it."""
+    return (f"{folder['view_exposure']:.6g} = storage scale {folder['storage_scale']:g} x camera "
+            f"exposure {folder['camera_exposure']:.4g} ({folder['stops']:+.2f} stops), at which "
+            f"{folder['clipped_display_fraction']:.2%} of the counted display values are 255")
 
 
 def write_library(results: list, index: dict) -> None:

@@ -3,6 +3,7 @@
     pip install -e '.[references]'        # mitsuba; apt-get install libllvm19 for llvm_ad_rgb
     python experiments/references.py [--out examples/references] [--only NAME ...]
         [--spp 256] [--size 256] [--variant auto|llvm_ad_rgb|scalar_rgb]
+    python experiments/references.py --expose-only [--only NAME ...]   # no Mitsuba needed
 
 Folders: six materials (masonry, concrete, aluminum_polished, aluminum_brushed, wood, steel)
 on one geometry, a sphere, a box and a cylinder standing apart, seen by the same six cameras
@@ -13,13 +14,19 @@ for GL's ambient (experiments/mitsuba_scene.py says how they are scaled).
 
 Each folder gets scene.toml (the GL-side scene: the project's coarse shapes, thesis presets,
 views with target, mask, encoding = "linear", exposure, holdout), viewN.png (16-bit linear
-RGB, L / exposure), viewN_srgb.png (8-bit sRGB of L, to look at) and maskN.png (255 =
+RGB, L / s, s the folder's storage scale), viewN_srgb.png (8-bit, the view as the fit shows
+it: sRGB(clip(exposure · stored)), to look at) and maskN.png (255 =
 counted: inside the 1-pixel-eroded silhouette of one object, lit by every rig light that
 faces it, and, in the trio, not darkened by more than 1/255 by environment that another
 object hides). references.json records materials, sources, lights, times, clipping and
 masks; tiny/ holds a 32x32 render for tests/test_references_render.py. Every view is
 checked against the project's rasterizer of scene.toml (coverage IoU, every counted pixel
 covered by the GL mesh).
+
+The views' exposure is s · k, k the folder's camera exposure (experiments/reference_exposure:
+the brightest 1/3-stop step <= 1 at which at most 1% of the counted display values are 255),
+chosen from the stored 16-bit targets; `--expose-only` chooses it again for committed folders
+and rewrites their scene.toml, sRGB copies and references.json entries without rendering.
 """
 
 from __future__ import annotations
@@ -40,6 +47,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import mitsuba_scene as ms  # noqa: E402
 import mitsuba_variant  # noqa: E402
+import reference_exposure as rx  # noqa: E402
 import reference_materials as rm  # noqa: E402
 from model.render import prepare  # noqa: E402
 from model.scene import SceneError, loads_scene  # noqa: E402
@@ -75,6 +83,9 @@ FOLDERS["frame"] = dict(kind="structure", shape="frame", center=[0.0, 3.5, 0.0],
                         distance=50.0, near=0.5, far=200.0, views=STRUCTURE_VIEWS,
                         materials={"steel": "steel", "concrete": "concrete", "wood": "wood",
                                    "aluminum": "aluminum_polished", "masonry": "masonry"})
+ENCODING = ("viewN.png = round(65535 min(L / storage_scale, 1)), 16-bit RGB, linear; the "
+            "views' exposure = storage_scale x camera_exposure; viewN_srgb.png = round(255 "
+            "sRGB(min(view_exposure x viewN.png / 65535, 1)))")
 NEW_VIEW_KEYS = ("encoding", "exposure", "holdout")   # view keys older parsers do not know
 
 
@@ -129,7 +140,8 @@ def scene_toml(name: str, size: int, exposure: float) -> str:
     f, views = FOLDERS[name], views_of(name)
     lines = [f"# Mitsuba 3 reference targets for the GL scene below: folder {name!r}, written "
              "by experiments/references.py", "# (regenerate, do not edit). Targets are linear "
-             "radiance / exposure; see references.json.", "",
+             "radiance / storage scale; exposure = storage scale x camera exposure; see "
+             "references.json.", "",
              "[viewport]", f"width = {size}", f"height = {size}", "", "[camera]",
              'projection = "perspective"', "fovy = 30.0", f"near = {f['near']!r}",
              f"far = {f['far']!r}", "", "[light_model]", 'preset = "thesis"', "", "[rig]",
@@ -259,16 +271,17 @@ def write_tiny(out: Path, variant: str) -> dict:
 
 # ----------------------------------------------------------------------------- a folder
 def exposure_for(values: np.ndarray) -> float:
-    """The folder's scale s: the smallest power of two (1..64) that at most 1e-4 of the
-    counted channel values exceed."""
+    """The folder's storage scale s: the smallest power of two (1..64) that at most 1e-4 of
+    the counted channel values exceed (what the 16-bit store holds: L / s)."""
     for s in 2.0 ** np.arange(7):
         if np.mean(values > s) <= 1e-4:
             return float(s)
     return 64.0
 
 
-def write_folder(mi, name: str, out: Path, size: int, rendered: list, exposure: float) -> list:
-    """viewN.png (16-bit, round(65535 min(L / s, 1))), viewN_srgb.png, maskN.png."""
+def write_folder(mi, out: Path, rendered: list, exposure: float) -> list:
+    """viewN.png (16-bit, round(65535 min(L / s, 1))) and maskN.png; per view the fraction of
+    channel values the store clips (L > s), of all pixels and of the counted ones."""
     import imageio.v3 as iio
 
     out.mkdir(parents=True, exist_ok=True)
@@ -276,12 +289,9 @@ def write_folder(mi, name: str, out: Path, size: int, rendered: list, exposure: 
     for i, (r, counted) in enumerate(rendered):
         scaled = np.clip(r["rgb"] / exposure, 0.0, 1.0)
         ms.write_png16(mi, out / f"view{i}.png", np.rint(scaled * 65535).astype(np.uint16))
-        iio.imwrite(out / f"view{i}_srgb.png",
-                    np.rint(rm.linear_to_srgb(r["rgb"]) * 255).astype(np.uint8))
         iio.imwrite(out / f"mask{i}.png", (counted * 255).astype(np.uint8))
         stats.append(dict(clipped_fraction=float(np.mean(r["rgb"] > exposure)),
                           clipped_fraction_counted=float(np.mean(r["rgb"][counted] > exposure))))
-    (out / "scene.toml").write_text(scene_toml(name, size, exposure))
     return stats
 
 
@@ -323,16 +333,18 @@ def run_folder(mi, name: str, out: Path, size: int, spp: int, seed: int) -> dict
             print(f"  WARNING {name} view {i}: Mitsuba's and the GL mesh's coverage disagree",
                   flush=True)
     values = np.concatenate([r["rgb"][c].ravel() for r, c in rendered])
-    exposure = exposure_for(values)
-    for e, s in zip(entries, write_folder(mi, name, out / name, size, rendered, exposure)):
+    scale = exposure_for(values)
+    for e, s in zip(entries, write_folder(mi, out / name, rendered, scale)):
         e.update(s)
-    return dict(kind=FOLDERS[name]["kind"], exposure=exposure,
-                clipped_fraction=float(np.mean(values > exposure)),
+    return rx.expose_written(out / name, dict(
+                kind=FOLDERS[name]["kind"], storage_scale=scale,
+                clipped_fraction=float(np.mean(values > scale)),
                 materials={gl: dict(reference=ref, gl_preset=GL_PRESET.get(gl, gl),
                                     **rm.MATERIALS[ref]) for gl, ref in
                            FOLDERS[name]["materials"].items()},
                 scene_build_seconds=round(build, 2),
-                seconds=round(time.perf_counter() - t0, 1), views=entries)
+                seconds=round(time.perf_counter() - t0, 1), views=entries),
+                lambda e: scene_toml(name, size, e))
 
 
 def main(argv=None) -> None:
@@ -345,20 +357,25 @@ def main(argv=None) -> None:
                     "(default %(default)s)")
     ap.add_argument("--size", type=int, default=256)
     ap.add_argument("--variant", default="auto", choices=("auto", "llvm_ad_rgb", "scalar_rgb"))
+    ap.add_argument("--expose-only", action="store_true", help="render nothing: choose the "
+                    "committed folders' camera exposure again from their stored targets and "
+                    "rewrite their scene.toml, sRGB copies and references.json entries")
     args = ap.parse_args(argv)
+    index_path = args.out / "references.json"
+    if args.expose_only:
+        return rx.expose_index(index_path, args.only, scene_toml, ENCODING)
     t0 = time.perf_counter()
     try:
         mi, variant = mitsuba_variant.select_variant(args.variant)
     except RuntimeError as e:                   # llvm_ad_rgb asked for where it would abort
         sys.exit(f"references.py: {e}")
     print(f"mitsuba {mi.__version__}, variant {variant}", flush=True)
-    index_path = args.out / "references.json"
     index = json.loads(index_path.read_text()) if index_path.exists() else {"folders": {}}
     for name in [n for n in args.only or FOLDERS if n != "tiny"]:
         index["folders"][name] = run_folder(mi, name, args.out, args.size, args.spp, SEED)
         index["folders"][name]["variant"] = variant
-        print(f"{name}: {index['folders'][name]['seconds']} s, exposure "
-              f"{index['folders'][name]['exposure']}", flush=True)
+        print(f"{name}: {index['folders'][name]['seconds']} s, view exposure "
+              f"{index['folders'][name]['view_exposure']:.4g}", flush=True)
     if not args.only or "tiny" in args.only:
         index["tiny"] = write_tiny(args.out, variant)
     total = time.perf_counter() - t0
@@ -367,7 +384,7 @@ def main(argv=None) -> None:
                  "one per rig light (emitter sampling only, spp / 4 camera samples) + one "
                  "for the environment (BSDF sampling only, spp camera x 8 BSDF samples)"),
                  sampler="multijitter", size=args.size, seed=SEED,
-                 encoding="viewN.png = round(65535 min(L / exposure, 1)), 16-bit RGB, linear",
+                 encoding=ENCODING,
                  seconds_last_run=round(total, 1))
     index["folders"] = {k: index["folders"][k] for k in FOLDERS if k in index["folders"]}
     index_path.parent.mkdir(parents=True, exist_ok=True)
