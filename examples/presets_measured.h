@@ -1,6 +1,6 @@
 /*
  * CALIB_PRESETS_MEASURED_H: OpenGL 1.x lighting constants exported by calib 0.2.0
- * from the measured presets (model/presets_measured.toml) (view 0, sha256 cedb9f5be713ca3f334d940cd2cd27ce9f7209d2d50dcc1b8b7a45978ec395e8) on 2026-12-16T15:16:03Z.
+ * from the measured presets (model/presets_measured.toml) (view 0, sha256 cedb9f5be713ca3f334d940cd2cd27ce9f7209d2d50dcc1b8b7a45978ec395e8) on 2026-12-17T14:17:15Z.
  *
  * calib_apply_material(face, CALIB_<NAME>) replaces the thesis' switch (seed, section
  * 3.3.3): it sets GL_AMBIENT, GL_DIFFUSE, GL_SPECULAR, GL_EMISSION and GL_SHININESS.
@@ -43,31 +43,31 @@ static const GLfloat PBR_MASONRY_DIFFUSE[4] = { 0.18678153f, 0.051561967f, 0.008
 static const GLfloat PBR_MASONRY_SPECULAR[4] = { 0.18928573f, 0.1890432f, 0.18739793f, 1.0f };
 static const GLfloat PBR_MASONRY_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
 static const GLfloat PBR_MASONRY_SHININESS = 5.53995f;
-static const GLfloat PBR_CONCRETE_AMBIENT[4] = { 0.7410418f, 0.7410418f, 0.7410418f, 1.0f };
-static const GLfloat PBR_CONCRETE_DIFFUSE[4] = { 0.0190189f, 0.0190189f, 0.0190189f, 1.0f };
-static const GLfloat PBR_CONCRETE_SPECULAR[4] = { 0.54544514f, 0.54544514f, 0.54544514f, 1.0f };
+static const GLfloat PBR_CONCRETE_AMBIENT[4] = { 0.6452092f, 0.6452092f, 0.6452092f, 1.0f };
+static const GLfloat PBR_CONCRETE_DIFFUSE[4] = { 0.14957036f, 0.14957036f, 0.14957036f, 1.0f };
+static const GLfloat PBR_CONCRETE_SPECULAR[4] = { 0.36998236f, 0.36998236f, 0.36998236f, 1.0f };
 static const GLfloat PBR_CONCRETE_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
-static const GLfloat PBR_CONCRETE_SHININESS = 2.3948994f;
-static const GLfloat PBR_ALUMINUM_POLISHED_AMBIENT[4] = { 0.9263471f, 0.9268919f, 0.93370026f, 1.0f };
-static const GLfloat PBR_ALUMINUM_POLISHED_DIFFUSE[4] = { 0.057790443f, 0.047618017f, 0.038226023f, 1.0f };
-static const GLfloat PBR_ALUMINUM_POLISHED_SPECULAR[4] = { 1.0f, 0.9999995f, 1.0f, 1.0f };
+static const GLfloat PBR_CONCRETE_SHININESS = 7.8874125f;
+static const GLfloat PBR_ALUMINUM_POLISHED_AMBIENT[4] = { 0.42454827f, 0.42255268f, 0.42324343f, 1.0f };
+static const GLfloat PBR_ALUMINUM_POLISHED_DIFFUSE[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
+static const GLfloat PBR_ALUMINUM_POLISHED_SPECULAR[4] = { 1.0f, 1.0f, 1.0f, 1.0f };
 static const GLfloat PBR_ALUMINUM_POLISHED_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
-static const GLfloat PBR_ALUMINUM_POLISHED_SHININESS = 39.900078f;
-static const GLfloat PBR_ALUMINUM_BRUSHED_AMBIENT[4] = { 0.9137624f, 0.90960115f, 0.91078025f, 1.0f };
-static const GLfloat PBR_ALUMINUM_BRUSHED_DIFFUSE[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
+static const GLfloat PBR_ALUMINUM_POLISHED_SHININESS = 63.862263f;
+static const GLfloat PBR_ALUMINUM_BRUSHED_AMBIENT[4] = { 0.5478322f, 0.54690707f, 0.54977447f, 1.0f };
+static const GLfloat PBR_ALUMINUM_BRUSHED_DIFFUSE[4] = { 0.030291086f, 0.027230013f, 0.023960697f, 1.0f };
 static const GLfloat PBR_ALUMINUM_BRUSHED_SPECULAR[4] = { 1.0f, 1.0f, 1.0f, 1.0f };
 static const GLfloat PBR_ALUMINUM_BRUSHED_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
-static const GLfloat PBR_ALUMINUM_BRUSHED_SHININESS = 5.8286757f;
+static const GLfloat PBR_ALUMINUM_BRUSHED_SHININESS = 14.035679f;
 static const GLfloat PBR_WOOD_AMBIENT[4] = { 0.6825525f, 0.6296872f, 0.489309f, 1.0f };
 static const GLfloat PBR_WOOD_DIFFUSE[4] = { 0.13708983f, 0.0f, 0.0f, 1.0f };
 static const GLfloat PBR_WOOD_SPECULAR[4] = { 0.6295864f, 0.81662655f, 0.5914092f, 1.0f };
 static const GLfloat PBR_WOOD_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
 static const GLfloat PBR_WOOD_SHININESS = 25.398417f;
-static const GLfloat PBR_STEEL_AMBIENT[4] = { 0.80889785f, 0.7946937f, 0.7503272f, 1.0f };
-static const GLfloat PBR_STEEL_DIFFUSE[4] = { 0.01875956f, 0.002257087f, 0.0f, 1.0f };
+static const GLfloat PBR_STEEL_AMBIENT[4] = { 0.5322624f, 0.52155256f, 0.5004011f, 1.0f };
+static const GLfloat PBR_STEEL_DIFFUSE[4] = { 0.031572863f, 0.02075426f, 0.002295767f, 1.0f };
 static const GLfloat PBR_STEEL_SPECULAR[4] = { 1.0f, 1.0f, 1.0f, 1.0f };
 static const GLfloat PBR_STEEL_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
-static const GLfloat PBR_STEEL_SHININESS = 9.967267f;
+static const GLfloat PBR_STEEL_SHININESS = 16.0f;
 
 /* Light model and lights. */
 static const GLfloat CALIB_LIGHT_MODEL_AMBIENT[4] = { 0.3f, 0.3f, 0.3f, 1.0f };
