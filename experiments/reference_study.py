@@ -19,10 +19,13 @@ Per material folder of examples/references (4 fitting views, 2 held out), five f
 Then the tessellation study: the preset fitted at subdivision k = 1, 2, 3, 4, 6, its error
 against the lit vertices and the fit's time: the first fit (every program compiled), the same
 fit again (every program compiled already: what each later fit costs), and the solve's own
-compile and run. Errors are CIEDE2000 (mean, 95th percentile) and
-RMSE of the 8-bit frame against the reference's display values, over the counted pixels.
+compile and run. Errors are CIEDE2000 (mean, 95th percentile, and the highlight's: the mean
+over the reference's brightest 5% of counted pixels, calib.results.errors.highlight) and RMSE
+of the 8-bit frame against the reference's display values (at the folder's camera exposure,
+experiments/reference_exposure.py), over the counted pixels.
 Figures: docs/figures/references_<material>.png (reference | thesis' constants | fitted
-preset | residual, a held-out view) and docs/figures/tessellation.png.
+preset | residual, a held-out view, and below them the same cropped around the reference's
+brightest region) and docs/figures/tessellation.png.
 """
 
 from __future__ import annotations
@@ -99,14 +102,36 @@ def run(folder: str, config: str, k: int = 1, again: bool = False) -> tuple[dict
            "not_identified": result.diagnosis.flat}
     row["shininess_binds"] = row["shininess"] >= 127.9 and config != "thesis"
     print(f"  {folder:18s} {config:10s} k={k}  ΔE00 fit {row['fit']['delta_e_mean']:5.2f} "
-          f"held out {row['holdout']['delta_e_mean']:5.2f} (p95 {row['holdout']['delta_e_p95']:5.2f})"
+          f"held out {row['holdout']['delta_e_mean']:5.2f} (p95 {row['holdout']['delta_e_p95']:5.2f}, "
+          f"highlight {row['holdout']['delta_e_highlight']:5.2f})"
           f"  shininess {row['shininess']:6.1f}  {wall:5.1f} s"
           + (f" (again {warm:4.1f} s)" if again else ""), flush=True)
     return row, result
 
 
+CROP = 64   # pixels on a side of the highlight crops
+
+
+def brightest_crop(shown: np.ndarray, counted: np.ndarray, size: int = CROP) -> tuple:
+    """(rows, cols) slices of the size x size window (inside the image) centred where the
+    reference's highlight pixels (the brightest 5% of the counted ones,
+    calib.results.errors.highlight) lie densest, in a (size / 2)² neighbourhood."""
+    from scipy import ndimage
+
+    from calib.results.errors import highlight
+
+    density = ndimage.uniform_filter(highlight(shown, counted).astype(float), size // 2,
+                                     mode="constant")
+    cy, cx = np.unravel_index(np.argmax(density), density.shape)
+    h, w = counted.shape
+    top = min(max(cy - size // 2, 0), h - size)
+    left = min(max(cx - size // 2, 0), w - size)
+    return slice(top, top + size), slice(left, left + size)
+
+
 def figure(folder: str, fits: dict, path: Path) -> None:
-    """Reference | thesis' constants | fitted preset | ΔE00 of the preset, one held-out view."""
+    """Reference | thesis' constants | fitted preset | ΔE00 of the preset, one held-out view;
+    below, the same cropped around the reference's brightest region (its highlight)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -122,16 +147,23 @@ def figure(folder: str, fits: dict, path: Path) -> None:
     drawn = {c: to_uint8(fits[c].holdout_images[view]) / 255.0 for c in ("thesis", "preset")}
     de = np.full(target.counted.shape, np.nan)
     de[target.counted] = delta_e(drawn["preset"][target.counted], shown[target.counted])
-    fig, axes = plt.subplots(1, 4, figsize=(12, 3.3))
+    crop = brightest_crop(shown, target.counted)
+    fig, axes = plt.subplots(2, 4, figsize=(12, 6.4))
     panels = (("reference (Mitsuba)", shown), ("thesis' constants", drawn["thesis"]),
               ("fitted preset", drawn["preset"]))
-    for ax, (title, img) in zip(axes, panels):
-        ax.imshow(np.clip(img, 0, 1))
-        ax.set_title(title, fontsize=9)
-    im = axes[3].imshow(de, cmap="magma", vmin=0, vmax=max(10.0, float(np.nanpercentile(de, 99))))
-    axes[3].set_title("ΔE00, fitted preset", fontsize=9)
-    fig.colorbar(im, ax=axes[3], fraction=0.046)
-    for ax in axes:
+    vmax = max(10.0, float(np.nanpercentile(de, 99)))
+    for row, (cut, note) in enumerate(((np.s_[:, :], ""), (crop, ", highlight crop"))):
+        for ax, (title, img) in zip(axes[row], panels):
+            ax.imshow(np.clip(img[cut], 0, 1), interpolation="nearest")
+            ax.set_title(title + note, fontsize=9)
+        im = axes[row, 3].imshow(de[cut], cmap="magma", vmin=0, vmax=vmax,
+                                 interpolation="nearest")
+        axes[row, 3].set_title("ΔE00, fitted preset" + note, fontsize=9)
+        fig.colorbar(im, ax=axes[row, 3], fraction=0.046)
+    (rows, cols) = crop
+    axes[0, 0].add_patch(plt.Rectangle((cols.start - 0.5, rows.start - 0.5), CROP, CROP,
+                                       fill=False, edgecolor="cyan", linewidth=1))
+    for ax in axes.ravel():
         ax.axis("off")
     fig.suptitle(f"{folder}, held-out view {view}", fontsize=10)
     fig.tight_layout()
@@ -164,37 +196,57 @@ def tessellation_figure(rows: list, path: Path) -> None:
     plt.close(fig)
 
 
-def summary_table(result: dict) -> list[str]:
-    """Held-out mean ΔE00 per material (rows) and configuration (columns), and the preset's
-    error as a multiple of the per-pixel ceiling's."""
-    got = {(r["folder"], r["config"]): r["holdout"]["delta_e_mean"] for r in result["rows"]}
+def exposures() -> dict:
+    """Per material folder, its camera exposure and the clipped fractions of its counted
+    display values (at exposure 1 and at the camera's), from references.json."""
+    index = json.loads((REFS / "references.json").read_text())["folders"]
+    keys = ("camera_exposure", "stops", "clipped_display_fraction_k1",
+            "clipped_display_fraction")
+    return {f: {k: index[f][k] for k in keys} for f in MATERIALS if f in index}
+
+
+def _clipped(e: dict) -> str:
+    return (f"{e['stops']:+.2f} | {100 * e['clipped_display_fraction_k1']:.1f}% → "
+            f"{100 * e['clipped_display_fraction']:.1f}%")
+
+
+def summary_table(result: dict, key: str = "delta_e_mean") -> list[str]:
+    """Held-out ΔE00 (`key`: the mean or the highlight's) per material (rows) and
+    configuration (columns), the preset's as a multiple of the per-pixel ceiling's, and
+    the folder's camera exposure (stops) with its display values at 255 (at exposure 1 →
+    at the camera's)."""
+    got = {(r["folder"], r["config"]): r["holdout"][key] for r in result["rows"]}
     folders = list(dict.fromkeys(r["folder"] for r in result["rows"]))
-    out = ["| material | " + " | ".join(CONFIGS) + " | preset / phong |",
-           "|---|" + "---:|" * (len(CONFIGS) + 1)]
+    out = ["| material | " + " | ".join(CONFIGS) + " | preset / phong | stops | at 255 |",
+           "|---|" + "---:|" * (len(CONFIGS) + 3)]
     for f in folders:
         ratio = got[f, "preset"] / got[f, "phong"]
         out.append(f"| {f} | " + " | ".join(f"{got[f, c]:.2f}" for c in CONFIGS)
-                   + f" | {ratio:.2f} |")
+                   + f" | {ratio:.2f} | {_clipped(result['exposures'][f])} |")
     return out
 
 
 def tables(result: dict) -> str:
     """The docs' tables: the summary, per material and configuration, the tessellation study."""
-    out = summary_table(result) + [
-        "", "| material | fit | ΔE00 mean (fit views) | p95 | RMSE /255 | ΔE00 mean (held out) "
-        "| p95 | RMSE /255 | shininess |", "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    out = summary_table(result) + [""] + summary_table(result, "delta_e_highlight") + [
+        "", "| material | fit | ΔE00 mean (fit views) | p95 | highlight | RMSE /255 | ΔE00 mean "
+        "(held out) | p95 | highlight | RMSE /255 | shininess |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in result["rows"]:
         f, h = r["fit"], r["holdout"]
         shin = f"{r['shininess']:.1f}" + (" (binds)" if r["shininess_binds"] else "")
         name = r["config"] + (f" (k = {r['subdivide']})" if r["config"] == "subdivided" else "")
         out.append(f"| {r['folder']} | {name} | {f['delta_e_mean']:.2f} | {f['delta_e_p95']:.2f} "
-                   f"| {f['rmse_255']:.1f} | {h['delta_e_mean']:.2f} | {h['delta_e_p95']:.2f} | "
-                   f"{h['rmse_255']:.1f} | {shin} |")
-    out += ["", "| material | k | triangles | lit vertices | held-out ΔE00 | first fit (s) | "
-            "again (s) | solve compile (s) | solve run (s) |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+                   f"| {f['delta_e_highlight']:.2f} | {f['rmse_255']:.1f} | "
+                   f"{h['delta_e_mean']:.2f} | {h['delta_e_p95']:.2f} | "
+                   f"{h['delta_e_highlight']:.2f} | {h['rmse_255']:.1f} | {shin} |")
+    out += ["", "| material | k | triangles | lit vertices | held-out ΔE00 | highlight | first "
+            "fit (s) | again (s) | solve compile (s) | solve run (s) |",
+            "|---|" + "---:|" * 9]
     for r in result["tessellation"]:
         out.append(f"| {r['folder']} | {r['subdivide']} | {r['triangles']} | {r['lit_vertices']} "
-                   f"| {r['holdout']['delta_e_mean']:.2f} | {r['wall_s']:.1f} | {r['warm_s']:.1f} "
+                   f"| {r['holdout']['delta_e_mean']:.2f} | {r['holdout']['delta_e_highlight']:.2f} "
+                   f"| {r['wall_s']:.1f} | {r['warm_s']:.1f} "
                    f"| {r['compile_s']:.1f} | {r['solve_s']:.2f} |")
     return "\n".join(out)
 
@@ -227,7 +279,8 @@ def main(argv=None) -> int:
                  for k in a.levels]
     tessellation_figure(tess, FIGURES / "tessellation.png")
     result = {"command": "python experiments/reference_study.py " + " ".join(argv or sys.argv[1:]),
-              "date": now(), "total_s": time.perf_counter() - t0, "rows": rows,
+              "date": now(), "total_s": time.perf_counter() - t0, "exposures": exposures(),
+              "rows": rows,
               "tessellation": sorted(tess, key=lambda r: (r["folder"], r["subdivide"]))}
     a.out.write_text(json.dumps(result, indent=1) + "\n")
     print(tables(result))

@@ -4,7 +4,9 @@ A tiny render (32x32, one material view) is made again, in a process of its own,
 with the committed one, with the variant this machine picks and with an LLVM older than 19
 named (Mitsuba comes with `pip install -e '.[references]'`; without it those tests skip,
 except in CI (CI set), where a missing mitsuba is a failure), and the committed targets are
-checked: 16-bit, consistent with their sRGB copies and scene files, masks on the GL mesh.
+checked: 16-bit, consistent with their sRGB copies and scene files, masks on the GL mesh, and
+each folder's exposure the brightest 1/3-stop step at which at most 1% of its counted display
+values are 255.
 """
 
 from __future__ import annotations
@@ -150,14 +152,13 @@ def test_targets_are_16_bit_and_match_their_scene_file(name, view):
     target = np.vstack([np.asarray(r, np.uint16) for r in rows]).reshape(height, width, 3)
     assert (width, height) == (scene["viewport"]["width"], scene["viewport"]["height"])
     assert len(np.unique(target)) > 256
-    radiance = v["exposure"] * target / 65535.0
+    shown = v["exposure"] * target / 65535.0          # the view as the fit shows it
     srgb = iio.imread(folder / f"view{view}_srgb.png").astype(int)
-    expected = np.rint(linear_to_srgb(radiance) * 255).astype(int)
-    # the 16-bit store quantizes L / exposure: half a step of it moves the sRGB value by up to
-    # 12.92 · exposure / (2 · 65535) (the steepest, linear part of sRGB), on top of the
-    # 8-bit copy's rounding
-    tolerance = 1 + int(255 * 12.92 * v["exposure"] / (2 * 65535) > 0.5)
-    assert np.abs(expected - srgb)[target < 65535].max() <= tolerance
+    expected = np.rint(linear_to_srgb(shown) * 255).astype(int)
+    # the copy is made from the stored values at the view's exposure: equal, but for a value
+    # a float rounding puts on the other side of a half
+    assert np.abs(expected - srgb).max() <= 1
+    assert np.mean(expected != srgb) < 1e-3
     mask = iio.imread(folder / v["mask"])
     assert mask.dtype == np.uint8 and set(np.unique(mask)) <= {0, 255} and mask.any()
 
@@ -181,3 +182,39 @@ def test_scene_files_load_and_masks_lie_on_the_gl_mesh():
             mask = iio.imread(view.mask) > 0
             covered = prepare(scene, i).frags.coverage()
             assert mask.sum() > 1000 and not (mask & ~covered).any(), (name, i)
+
+
+def test_each_folder_is_exposed_to_clip_at_most_one_percent():
+    """The photographer's rule, recomputed through the fit's own target loading
+    (calib.problem.targets: the scene file's exposure, the 16-bit PNG, the mask): at each
+    folder's view exposure s · k at most 1% of the counted display values (every channel of
+    every counted pixel of every view, rounded to 8 bits) are 255; a third of a stop brighter
+    more than 1% would be, unless k is already 1; every view has the same exposure, k is
+    2^(-j/3), and references.json records the fractions found here."""
+    from calib.problem.targets import load_target
+    from model import load_scene
+
+    index = json.loads((REFS / "references.json").read_text())["folders"]
+    assert set(index) >= {"masonry", "concrete", "aluminum_polished", "aluminum_brushed",
+                          "wood", "steel", "building", "frame"}
+    for name, entry in index.items():
+        scene = load_scene(REFS / name / "scene.toml")
+        exposure = {float(v.exposure) for v in scene.views}
+        assert len(exposure) == 1, name
+        (exposure,) = exposure
+        k = entry["camera_exposure"]
+        assert np.isclose(exposure, entry["storage_scale"] * k, rtol=1e-12), name
+        j = -3 * np.log2(k)
+        assert k <= 1 and abs(j - round(j)) < 1e-9, (name, k)
+        targets = [load_target(scene, i) for i in range(len(scene.views))]
+
+        def at_255(gain, ts=targets):
+            shown = [np.rint(255 * t.display(gain)[t.counted]) for t in ts]
+            return np.mean(np.concatenate(shown) == 255)
+
+        assert at_255(exposure) <= 0.01, name
+        assert np.isclose(at_255(exposure), entry["clipped_display_fraction"], atol=1e-9), name
+        assert np.isclose(at_255(entry["storage_scale"]), entry["clipped_display_fraction_k1"],
+                          atol=1e-9), name
+        if k < 1:
+            assert at_255(exposure * 2 ** (1 / 3)) > 0.01, name
