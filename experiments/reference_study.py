@@ -22,7 +22,8 @@ fit again (every program compiled already: what each later fit costs), and the s
 compile and run. Errors are CIEDE2000 (mean, 95th percentile, and the highlight's: the mean
 over the reference's brightest 5% of counted pixels, calib.results.errors.highlight) and RMSE
 of the 8-bit frame against the reference's display values (at the folder's camera exposure,
-experiments/reference_exposure.py), over the counted pixels.
+experiments/reference_exposure.py), over the counted pixels. The thesis' fit chooses its own
+exposure, and the tables say how far from the camera's and how much of the target that clips.
 Figures: docs/figures/references_<material>.png (reference | thesis' constants | fitted
 preset | residual, a held-out view, and below them the same cropped around the reference's
 brightest region) and docs/figures/tessellation.png.
@@ -200,7 +201,7 @@ def exposures() -> dict:
     """Per material folder, its camera exposure and the clipped fractions of its counted
     display values (at exposure 1 and at the camera's), from references.json."""
     index = json.loads((REFS / "references.json").read_text())["folders"]
-    keys = ("camera_exposure", "stops", "clipped_display_fraction_k1",
+    keys = ("storage_scale", "camera_exposure", "stops", "clipped_display_fraction_k1",
             "clipped_display_fraction")
     return {f: {k: index[f][k] for k in keys} for f in MATERIALS if f in index}
 
@@ -226,9 +227,27 @@ def summary_table(result: dict, key: str = "delta_e_mean") -> list[str]:
     return out
 
 
+def thesis_exposure_table(result: dict) -> list[str]:
+    """Per material, the exposure the thesis' fit chose (one for every view), in stops from
+    the folder's camera exposure, and the share of the counted display values (every view)
+    at 255 at it: a brighter exposure clips the target the thesis' frame is judged against."""
+    from reference_exposure import clipped_fraction, counted_radiance
+
+    out = ["| material | thesis' exposure, stops from the camera's | display values at 255 |",
+           "|---|---:|---:|"]
+    for r in (r for r in result["rows"] if r["config"] == "thesis"):
+        e = result["exposures"][r["folder"]]
+        k = r["exposure"] / e["storage_scale"]         # the thesis' camera exposure
+        values = np.concatenate(counted_radiance(REFS / r["folder"], e["storage_scale"]))
+        out.append(f"| {r['folder']} | {np.log2(k / e['camera_exposure']):+.2f} | "
+                   f"{100 * clipped_fraction(values, k):.1f}% |")
+    return out
+
+
 def tables(result: dict) -> str:
     """The docs' tables: the summary, per material and configuration, the tessellation study."""
     out = summary_table(result) + [""] + summary_table(result, "delta_e_highlight") + [
+        ""] + thesis_exposure_table(result) + [
         "", "| material | fit | ΔE00 mean (fit views) | p95 | highlight | RMSE /255 | ΔE00 mean "
         "(held out) | p95 | highlight | RMSE /255 | shininess |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
