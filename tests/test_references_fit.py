@@ -2,9 +2,9 @@
 render of a brick-textured rough dielectric, 16-bit linear targets, 4 fitting and 2 held-out
 views, silhouettes eroded, occluded environment masked).
 
-The fitted preset must beat the thesis' hand-picked constants on the views it never saw (even
-with the thesis' exposure fitted, to be fair to them), and reproduce the committed library's
-preset (model/presets_measured.toml) within its intervals.
+The fitted preset must beat the thesis' hand-picked constants on the views it never saw, by
+the mean and by the highlight (even with the thesis' exposure fitted, to be fair to them), and
+reproduce the committed library's preset (model/presets_measured.toml) within its intervals.
 """
 
 from pathlib import Path
@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from calib import DEFAULT_FREE, fit
+from calib.results.errors import summary
 from model import load_scene
 from model.presets import preset_entry
 
@@ -36,8 +37,13 @@ def test_the_fitted_preset_beats_the_thesis_constants_on_held_out_views(fits):
         ours, theirs = preset.holdout[view], thesis.holdout[view]
         assert ours["delta_e_mean"] < theirs["delta_e_mean"], (view, ours, theirs)
         assert ours["rmse_255"] < theirs["rmse_255"], (view, ours, theirs)
+    # and on the highlight (the reference's brightest 5% of counted pixels), over both
+    # held-out views together
+    pooled = lambda fit: summary(list(fit.holdout.values()))["delta_e_highlight"]
+    assert pooled(preset) < pooled(thesis), (pooled(preset), pooled(thesis))
     # one exposure for every view, fitted for the thesis' constants; the preset keeps the
-    # reference's own (its display values are the radiance at exposure 1: the stored scale)
+    # reference's own (masonry's camera exposure is 1, its storage scale 1: the display
+    # values are the radiance itself, none of them at 255)
     exposures = {float(v.exposure) for v in thesis.state.views}
     assert len(exposures) == 1 and exposures != {1.0}
     assert {float(v.exposure) for v in preset.state.views} == {1.0}
