@@ -140,7 +140,8 @@ def scene_toml(name: str, size: int, exposure: float) -> str:
     f, views = FOLDERS[name], views_of(name)
     lines = [f"# Mitsuba 3 reference targets for the GL scene below: folder {name!r}, written "
              "by experiments/references.py", "# (regenerate, do not edit). Targets are linear "
-             "radiance / storage scale; exposure = storage scale x camera exposure; see "
+             "radiance / storage scale; each view's exposure = storage scale x camera",
+             "# exposure (at most 1% of the counted display values at 255); see "
              "references.json.", "",
              "[viewport]", f"width = {size}", f"height = {size}", "", "[camera]",
              'projection = "perspective"', "fovy = 30.0", f"near = {f['near']!r}",
