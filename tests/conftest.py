@@ -10,16 +10,24 @@ tests reproducible, and one compilation cache for the whole session.
 - The tests, the `calib` processes they start and the notebooks' kernels share one
   persistent compilation cache (CALIB_CACHE) for the session, so each program is compiled
   once, not in every process.
+- They compile with cheap XLA CPU settings (TEST_XLA_FLAGS, unless XLA_FLAGS is set): the
+  suite spends most of its time compiling programs it runs a few times, and these settings
+  take 40% of its CPU time off (docs/developer.md). The product keeps XLA's defaults.
 """
 
 import os
 import tempfile
 from pathlib import Path
 
-import pytest
-from hypothesis import settings
+# before anything starts XLA's CPU backend (it reads the flags once); inherited by the `calib`
+# processes and notebook kernels the tests start
+TEST_XLA_FLAGS = "--xla_backend_optimization_level=0 --xla_cpu_use_fusion_emitters=false"
+os.environ.setdefault("XLA_FLAGS", TEST_XLA_FLAGS)
 
-import model  # noqa: F401  (enables jax float64)
+import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
+
+import model  # noqa: E402,F401  (enables jax float64)
 
 settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
 settings.register_profile("explore", derandomize=False, print_blob=True)
