@@ -153,3 +153,29 @@ def notebook(tmp_path, monkeypatch):
         assert sorted(p.name for p in folder.iterdir()) == before, "a notebook wrote into notebooks/"
 
     return run
+
+
+def pytest_addoption(parser):
+    parser.addoption("--compile-times", action="store_true",
+                     help="print the seconds JAX spent tracing, lowering and compiling programs "
+                          "and reading them from the cache (jax.monitoring; in this process: "
+                          "use -n 0)")
+
+
+def pytest_configure(config):
+    if config.getoption("--compile-times"):
+        from collections import Counter
+
+        from jax import monitoring
+
+        config._compile_times = Counter()
+        monitoring.register_event_duration_secs_listener(
+            lambda event, seconds, **_: config._compile_times.update({event: seconds}))
+
+
+def pytest_terminal_summary(terminalreporter, config):
+    times = getattr(config, "_compile_times", None)
+    if times is not None:
+        terminalreporter.section("JAX compile times (s)")
+        for event, seconds in times.most_common():
+            terminalreporter.write_line(f"{seconds:9.1f}  {event}")
