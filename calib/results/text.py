@@ -52,7 +52,8 @@ def parameter_lines(rep: dict) -> str:
 
 
 _SAID = {"successful": "successful", "max_steps_reached": "stopped at its step limit",
-         "nonlinear_max_steps_reached": "stopped at its step limit"}
+         "nonlinear_max_steps_reached": "stopped at its step limit",
+         "not_stationary": "stopped where one value alone would still lower the cost"}
 
 
 def solver_line(sol) -> str:

@@ -181,7 +181,8 @@ def _report(token, cost) -> None:
 def fit_program(static: tuple, u0: jax.Array, data, token: jax.Array) -> tuple:
     """The whole solve as one program: Marquardt's column scaling at u0, the optimistix
     solve on x = u / scale, and the costs. Returns (u, result code (index into
-    RESULT_NAMES; len = failed), steps, Σr² at the end, Σr² at the start)."""
+    RESULT_NAMES; len = failed), steps, Σr² at the end, Σr² at the start, `one_value_gain`
+    at the end)."""
     cfg, solver, max_steps, rtol, atol, progress = static
     params = Params(data[1], cfg.spec.groups)
     # the rows' classes (from data only) once, not at every linearization inside the loop
@@ -215,11 +216,36 @@ def fit_program(static: tuple, u0: jax.Array, data, token: jax.Array) -> tuple:
     u = sol.value * scale
     found = jnp.stack([sol.result == getattr(optx.RESULTS, n) for n in RESULT_NAMES])
     code = jnp.where(found.any(), jnp.argmax(found), len(RESULT_NAMES))
-    cost = lambda u: jnp.sum(rows_u(u) ** 2)
-    return u, code, sol.stats["num_steps"], cost(u), cost(u0)
+    values = params.values(u)
+    r, J = linearized_rows(cfg, values, data, structure)
+    gain = one_value_gain(values, r, J, params.bounds())
+    return u, code, sol.stats["num_steps"], jnp.sum(r * r), jnp.sum(rows_u(u0) ** 2), gain
+
+
+def one_value_gain(values: jax.Array, r: jax.Array, J: jax.Array, bounds) -> jax.Array:
+    """The most that one value alone, moved within its bounds, would lower Σr² by, by
+    Gauss–Newton's model at `values` (n,): max_i (J_iᵀr)² / ‖J_i‖² over the values the
+    gradient does not hold at a bound (a value on its bound whose descent points out of range
+    counts 0). r (rows,), J (rows, n) ∂r/∂values; bounds: n (lo, hi) pairs (±inf where open).
+
+    0 at a stationary point of the bounded problem (its first-order conditions): what
+    `solution_of` checks a solver's "successful" against."""
+    lo, hi = (jnp.asarray(b, values.dtype) for b in zip(*bounds))
+    span = jnp.where(jnp.isfinite(hi - lo), hi - lo, 1.0)
+    g = J.T @ r                          # ½ ∂Σr²/∂values
+    held = ((values <= lo + AT_BOUND * span) & (g > 0)) | \
+        ((values >= hi - AT_BOUND * span) & (g < 0))
+    norm2 = jnp.sum(J * J, axis=0)
+    gain = jnp.where(held | (norm2 <= 0), 0.0, g * g / jnp.where(norm2 > 0, norm2, 1.0))
+    return jnp.max(gain, initial=0.0)
 
 
 MAX_STEPS = ("max_steps_reached", "nonlinear_max_steps_reached")
+# a solver's "successful" end where one value alone would still lower the cost by more than
+# STATIONARY of it (`one_value_gain`) is no optimum: the status says so and the polish goes on
+NOT_STATIONARY = "not_stationary"
+STATIONARY = 1e-6
+AT_BOUND = 1e-9       # a value this close to a bound (a fraction of its range) is on it
 
 
 def solve(problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
@@ -227,13 +253,19 @@ def solve(problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
     """Run the fit. `start`: physical start values (default: the scene's); `progress`: a
     callable receiving the cost at every residual evaluation (e.g. to update a progress bar).
 
-    polish: where the solver runs out of steps, L-BFGS-B goes on from where it stopped, in
-    the physical values with their bounds as they are. Where vertex colors clamp and a
+    polish: where the solver runs out of steps, or stops "successful" where it is no stationary
+    point (`one_value_gain`: one value alone would still lower the cost), L-BFGS-B goes on
+    from where it stopped, in the physical values with their bounds as they are. Where vertex colors clamp and a
     highlight's size trades with its width, the cost has a long curved valley, and where an
     optimum lies on a bound (a specular that would be brighter than 1) the reflection that
     keeps values in range puts a kink there: LM creeps along the one and steps across the
     other for thousands of steps; a quasi-Newton method that projects onto the bounds follows
-    both in tens. The Solution counts both solves; `stages` says what each did.
+    both in tens. On the kink itself LM's model is wrong (the Jacobian says a step up
+    raises the value; the reflection lowers it): its steps are rejected until the trust
+    region is tiny, and optimistix's test (a small change of the values and the residual)
+    then calls the tiny step that is accepted convergence, wherever it is. A start with a
+    specular on 1 from the shininess scan stops so at once. The Solution counts both
+    solves; `stages` says what each did.
 
     The compiled solve is kept per static configuration and argument shapes: fitting other
     targets of the same scene (`Problem.with_targets`) compiles nothing (compile_s = 0); with
@@ -244,9 +276,9 @@ def solve(problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
 
 def polished(first: Solution, max_steps: int = 200, rtol: float = 1e-6,
              progress=None) -> Solution:
-    """`first` (a Solution of `fit_program`), or where it ran out of steps, L-BFGS-B from
-    where it stopped (see `solve`), both solves counted."""
-    if first.status not in MAX_STEPS:
+    """`first` (a Solution of `fit_program`), or where it ran out of steps or stopped where
+    it is not stationary, L-BFGS-B from where it stopped (see `solve`), both solves counted."""
+    if first.status not in MAX_STEPS + (NOT_STATIONARY,):
         return first
     more = _bounded(first.problem, first.values, max_steps, rtol, progress)
     return replace(more, steps=first.steps + more.steps, compile_s=first.compile_s +
@@ -358,14 +390,20 @@ def _solve(problem, solver, max_steps, rtol, atol, start, progress) -> Solution:
 
 def solution_of(problem, solver: str, out, compile_s: float, run_s: float,
                 history=()) -> Solution:
-    """The Solution of `fit_program`'s outputs `out` (u, code, steps, cost, start cost) for
-    `problem`."""
-    u, code, steps, cost, start_cost = out
+    """The Solution of `fit_program`'s outputs `out` (u, code, steps, cost, start cost, the
+    largest one-value gain at the end) for `problem`: a "successful" end from which one value
+    alone would still lower the cost by more than STATIONARY of it is NOT_STATIONARY (no
+    success)."""
+    u, code, steps, cost, start_cost, gain = out
     params = problem.params
     values = params.values(np.asarray(u, np.float64))
     code = int(code)
     status = RESULT_NAMES[code] if code < len(RESULT_NAMES) else "failed"
-    return Solution(problem, values, state_of(params, values, problem.dtype), status, code == 0,
+    total = float(cost) + problem.const
+    if code == 0 and float(gain) > STATIONARY * max(total, 0.0) + 1e-16:
+        status = NOT_STATIONARY
+    return Solution(problem, values, state_of(params, values, problem.dtype), status,
+                    status == "successful",
                     int(steps), compile_s, run_s, float(cost) + problem.const,
                     float(start_cost) + problem.const, solver, list(history),
                     [f"{solver}: {status} after {int(steps)} steps"])
