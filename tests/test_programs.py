@@ -135,3 +135,14 @@ def test_a_second_calib_fit_reuses_the_kept_programs_and_fits_the_same(small_fit
     assert sorted(f.name for f in (cache / "calib-export").iterdir()) == kept
     assert reports[0]["parameters"] == reports[1]["parameters"]
     assert reports[0]["solver"]["steps"] == reports[1]["solver"]["steps"]
+
+
+def test_the_key_holds_the_sources_of_model_and_calib():
+    """A program kept by other code is not found: the key hashes model/'s and calib/'s
+    sources (a solve whose outputs changed got the old program's from the cache folder when
+    the key hashed none)."""
+    found = {p.relative_to(ROOT).as_posix() for p in programs.sources()}
+    want = {p.relative_to(ROOT).as_posix() for d in ("model", "calib")
+            for p in (ROOT / d).rglob("*.py")}
+    assert want and found == want
+    assert "calib/solve/least_squares.py" in found and "model/lighting.py" in found

@@ -44,14 +44,20 @@ _POOL: list = []             # the one background compiler thread, started on fi
 LIBRARIES = ("jax", "jaxlib", "equinox", "lineax", "optimistix", "numpy")
 
 
+ROOT = Path(__file__).resolve().parents[2]   # the folder holding model/ and calib/
+
+
+def sources() -> list[Path]:
+    """The Python sources of model/ and calib/, whose text is part of every program's key."""
+    return [p for package in ("model", "calib") for p in sorted((ROOT / package).rglob("*.py"))]
+
+
 @cache
 def _fingerprint() -> str:
     """Hash of the code and libraries that decide what a program traces to."""
     h = hashlib.sha256()
-    root = Path(__file__).resolve().parents[1]
-    for package in ("model", "calib"):
-        for path in sorted((root / package).rglob("*.py")):
-            h.update(str(path.relative_to(root)).encode() + path.read_bytes())
+    for path in sources():
+        h.update(str(path.relative_to(ROOT)).encode() + path.read_bytes())
     for lib in LIBRARIES:
         h.update(f"{lib}={metadata.version(lib)};".encode())
     h.update(f"{jax.default_backend()};x64={jax.config.jax_enable_x64}".encode())
