@@ -30,6 +30,7 @@ from . import jacobian as grouping
 from .descent import GroupedDampedNewton
 from .programs import ahead, compiled
 from .solvers import SOLVERS, method
+from .stationary import NOT_STATIONARY, one_value_gain, stationary
 
 
 class SolveError(ValueError):
@@ -222,30 +223,7 @@ def fit_program(static: tuple, u0: jax.Array, data, token: jax.Array) -> tuple:
     return u, code, sol.stats["num_steps"], jnp.sum(r * r), jnp.sum(rows_u(u0) ** 2), gain
 
 
-def one_value_gain(values: jax.Array, r: jax.Array, J: jax.Array, bounds) -> jax.Array:
-    """The most that one value alone, moved within its bounds, would lower Σr² by, by
-    Gauss–Newton's model at `values` (n,): max_i (J_iᵀr)² / ‖J_i‖² over the values the
-    gradient does not hold at a bound (a value on its bound whose descent points out of range
-    counts 0). r (rows,), J (rows, n) ∂r/∂values; bounds: n (lo, hi) pairs (±inf where open).
-
-    0 at a stationary point of the bounded problem (its first-order conditions): what
-    `solution_of` checks a solver's "successful" against."""
-    lo, hi = (jnp.asarray(b, values.dtype) for b in zip(*bounds))
-    span = jnp.where(jnp.isfinite(hi - lo), hi - lo, 1.0)
-    g = J.T @ r                          # ½ ∂Σr²/∂values
-    held = ((values <= lo + AT_BOUND * span) & (g > 0)) | \
-        ((values >= hi - AT_BOUND * span) & (g < 0))
-    norm2 = jnp.sum(J * J, axis=0)
-    gain = jnp.where(held | (norm2 <= 0), 0.0, g * g / jnp.where(norm2 > 0, norm2, 1.0))
-    return jnp.max(gain, initial=0.0)
-
-
 MAX_STEPS = ("max_steps_reached", "nonlinear_max_steps_reached")
-# a solver's "successful" end where one value alone would still lower the cost by more than
-# STATIONARY of it (`one_value_gain`) is no optimum: the status says so and the polish goes on
-NOT_STATIONARY = "not_stationary"
-STATIONARY = 1e-6
-AT_BOUND = 1e-9       # a value this close to a bound (a fraction of its range) is on it
 
 
 def solve(problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
@@ -254,7 +232,7 @@ def solve(problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
     callable receiving the cost at every residual evaluation (e.g. to update a progress bar).
 
     polish: where the solver runs out of steps, or stops "successful" where it is no stationary
-    point (`one_value_gain`: one value alone would still lower the cost), L-BFGS-B goes on
+    point (calib.solve.stationary: one value alone would still lower the cost), L-BFGS-B goes on
     from where it stopped, in the physical values with their bounds as they are. Where vertex colors clamp and a
     highlight's size trades with its width, the cost has a long curved valley, and where an
     optimum lies on a bound (a specular that would be brighter than 1) the reflection that
@@ -392,15 +370,14 @@ def solution_of(problem, solver: str, out, compile_s: float, run_s: float,
                 history=()) -> Solution:
     """The Solution of `fit_program`'s outputs `out` (u, code, steps, cost, start cost, the
     largest one-value gain at the end) for `problem`: a "successful" end from which one value
-    alone would still lower the cost by more than STATIONARY of it is NOT_STATIONARY (no
+    alone would still lower the cost (calib.solve.stationary) is NOT_STATIONARY (no
     success)."""
     u, code, steps, cost, start_cost, gain = out
     params = problem.params
     values = params.values(np.asarray(u, np.float64))
     code = int(code)
     status = RESULT_NAMES[code] if code < len(RESULT_NAMES) else "failed"
-    total = float(cost) + problem.const
-    if code == 0 and float(gain) > STATIONARY * max(total, 0.0) + 1e-16:
+    if code == 0 and not stationary(float(gain), float(cost) + problem.const):
         status = NOT_STATIONARY
     return Solution(problem, values, state_of(params, values, problem.dtype), status,
                     status == "successful",
