@@ -1,6 +1,6 @@
 """The measured preset library: every material fitted to its physically based reference.
 
-    python experiments/preset_library.py [--folders ...] [--out docs/preset_library.json]
+    python experiments/preset_library.py [--folders ...] [--modes ...] [--out docs/preset_library.json]
     python experiments/preset_library.py --tables docs/preset_library.json
 
 Fits, as `calib fit` does (start scan, LM, outliers, diagnosis), each folder of
@@ -12,18 +12,28 @@ of the counted display values, experiments/reference_exposure.py), so a preset r
 reference as photographed at that camera exposure. The six material
 folders give the presets `pbr_<folder>` (model/presets_measured.toml, with provenance and
 per-value uncertainty, and examples/presets_measured.h, the C header of all of them); the
-thesis' structures (building, frame) are fitted too, to time the whole set. The time of the
-whole set is measured twice: with an empty compilation cache and with it warm.
+thesis' structures (building, frame) are fitted too, to time the whole set.
+
+Modes (`--modes`, all three by default): `display` is the thesis' renderer (lighting in
+display values); `linear` fits the material folders again with `[render] framebuffer_srgb =
+true` (lighting in linear light, sRGB-encoded as it is written) and gives the presets
+`pbr_linear_<folder>`, whose C header is examples/presets_measured_linear.h (its
+calib_apply_lights() enables GL_FRAMEBUFFER_SRGB); `linear_inverse` fits them in linear light
+under the rig's `falloff = "inverse_square"` too, for the comparison only (no preset: the
+falloff is the rig's, not the material's). The time of the whole set is measured twice: with
+an empty compilation cache and with it warm.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
 import tempfile
 import time
+import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,18 +55,36 @@ from model import load_scene, presets  # noqa: E402
 REFS = ROOT / "examples" / "references"
 PRESETS = ROOT / "model" / "presets_measured.toml"
 HEADER = ROOT / "examples" / "presets_measured.h"
+HEADER_LINEAR = ROOT / "examples" / "presets_measured_linear.h"
 MATERIALS = ("masonry", "concrete", "aluminum_polished", "aluminum_brushed", "wood", "steel")
 STRUCTURES = ("building", "frame")
 COMMAND = "python experiments/preset_library.py"
+# mode -> the preset name's prefix (None: fitted for the comparison only, no preset)
+MODES = {"display": "pbr_", "linear": "pbr_linear_", "linear_inverse": None}
+LINEAR_FITTED_TO = ("lighting in linear light, for a renderer that enables GL_FRAMEBUFFER_SRGB "
+                    "on an sRGB-capable framebuffer (`[render] framebuffer_srgb = true`): each "
+                    "fragment is sRGB-encoded as it is written")
 
 
-def fit_folder(name: str) -> dict:
-    """One reference folder fitted as `calib fit` fits it; its result as plain data."""
+def mode_scene(scene, mode: str):
+    """The reference scene as `mode` draws it (MODES)."""
+    if mode == "display":
+        return scene
+    scene = dataclasses.replace(scene, framebuffer_srgb=True)
+    if mode == "linear_inverse":
+        scene = dataclasses.replace(scene, rig=dataclasses.replace(scene.rig,
+                                                                   falloff="inverse_square"))
+    return scene
+
+
+def fit_folder(name: str, mode: str = "display") -> dict:
+    """One reference folder fitted as `calib fit` fits it, drawn as `mode` draws it; its
+    result as plain data."""
     t0 = time.perf_counter()
-    result = fit(load_scene(REFS / name / "scene.toml"), DEFAULT_FREE)
+    result = fit(mode_scene(load_scene(REFS / name / "scene.toml"), mode), DEFAULT_FREE)
     wall = time.perf_counter() - t0
     d = result.diagnosis
-    return {"folder": name, "wall_s": wall, "status": result.solution.status,
+    return {"folder": name, "mode": mode, "wall_s": wall, "status": result.solution.status,
             "steps": result.solution.steps, "compile_s": result.solution.compile_s,
             "run_s": result.solution.run_s, "parameters": parameter_table(result),
             "flat_profile": d.flat, "fit_errors": summary(d.views),
@@ -72,18 +100,24 @@ def _material(result, name: str) -> dict:
         "shininess": f32_float(np.asarray(m.shininess))}
 
 
-def run_all(folders) -> tuple[list, float]:
-    """Every folder fitted, the programs this process holds dropped first (a second run gets
-    them from the cache folder, as a later process would); (results, wall seconds)."""
+def jobs(folders, modes) -> list[tuple[str, str]]:
+    """(folder, mode) of every fit: each folder in display mode, the material folders in the
+    other modes too."""
+    return [(f, m) for m in modes for f in folders if m == "display" or f in MATERIALS]
+
+
+def run_all(todo) -> tuple[list, float]:
+    """Every (folder, mode) fitted, the programs this process holds dropped first (a second
+    run gets them from the cache folder, as a later process would); (results, wall seconds)."""
     programs.forget()
     t0 = time.perf_counter()
     out = []
-    for name in folders:
-        out.append(fit_folder(name))
-        r = out[-1]
-        print(f"  {name:18s} {r['wall_s']:5.1f} s  {r['status']}, {r['steps']} steps  ΔE00 fit "
-              f"{r['fit_errors']['delta_e_mean']:.2f}, held out "
-              f"{r['holdout_errors']['delta_e_mean']:.2f}", flush=True)
+    for name, mode in todo:
+        out.append(fit_folder(name, mode))
+        r, h = out[-1], out[-1]["holdout_errors"]
+        print(f"  {name:18s} {mode:14s} {r['wall_s']:5.1f} s  {r['status']}, {r['steps']} steps"
+              f"  ΔE00 fit {r['fit_errors']['delta_e_mean']:.2f}, held out "
+              f"{h['delta_e_mean']:.2f} (highlight {h['delta_e_highlight']:.2f})", flush=True)
     return out, time.perf_counter() - t0
 
 
@@ -99,13 +133,16 @@ def preset_entry(result: dict, index: dict) -> dict:
         uncertainty[field] = {k: [float("nan") if x is None else x for x in e[k]]
                               for k in ("stderr", "ci_low", "ci_high")}
         uncertainty[field]["identified"] = e["identified"]
+    linear = result.get("mode", "display") == "linear"
     provenance = {
         "reference": f"examples/references/{folder}",
         "bsdf": {k: v for k, v in reference.items() if k not in ("sources",)},
         "sources": reference.get("sources", []),
         "fitted_to": "the thesis rig and light model, the thesis tessellation (sphere 24x12, "
-                     "box, cylinder 24), Gouraud shading, 4 views; exposure held at the "
-                     f"reference's ({_exposure(index['folders'][folder])})",
+                     "box, cylinder 24), Gouraud shading, 4 views; "
+                     + (LINEAR_FITTED_TO + "; " if linear else "")
+                     + f"exposure held at the reference's ({_exposure(index['folders'][folder])})",
+        "framebuffer_srgb": linear,
         "delta_e_fit_views": round(result["fit_errors"]["delta_e_mean"], 3),
         "delta_e_held_out_views": round(result["holdout_errors"]["delta_e_mean"], 3),
         "not_identified": result["flat_profile"],
@@ -121,11 +158,18 @@ def _exposure(folder: dict) -> str:
 
 
 def write_library(results: list, index: dict) -> None:
-    """model/presets_measured.toml and examples/presets_measured.h from the material fits."""
-    library = {f"pbr_{r['folder']}": preset_entry(r, index) for r in results
-               if r["folder"] in MATERIALS and r["status"] == "successful"}
-    missing = [r["folder"] for r in results
-               if r["folder"] in MATERIALS and r["status"] != "successful"]
+    """model/presets_measured.toml, examples/presets_measured.h (display) and
+    examples/presets_measured_linear.h (linear light) from the material fits."""
+    shipped = [r for r in results if r["folder"] in MATERIALS and MODES[r.get("mode", "display")]]
+    fitted = {MODES[r.get("mode", "display")] + r["folder"]: preset_entry(r, index)
+              for r in shipped if r["status"] == "successful"}
+    kept = {}   # the presets this run did not fit stay as they were
+    if PRESETS.exists():
+        kept = tomllib.loads(PRESETS.read_text()).get("materials", {})
+    library = {p + f: fitted.get(p + f, kept.get(p + f)) for p in MODES.values() if p
+               for f in MATERIALS if p + f in fitted or p + f in kept}
+    missing = [f"{r['folder']} ({r.get('mode', 'display')})" for r in shipped
+               if r["status"] != "successful"]
     if missing:
         print(f"  no preset for {missing}: their fits did not converge", flush=True)
     text = ("# Material presets fitted to physically based references (examples/references)\n"
@@ -133,60 +177,99 @@ def write_library(results: list, index: dict) -> None:
             "# and the per-value uncertainty of its fit; docs/references.md explains them.\n")
     PRESETS.write_text(text + toml_text({"materials": library}))
     presets.reload()  # the library just written is read afresh
+    for path, srgb in ((HEADER, False), (HEADER_LINEAR, True)):
+        names = [n for n, e in library.items()
+                 if e["provenance"].get("framebuffer_srgb", False) == srgb]
+        if names:
+            write_header(path, names, srgb)
+
+
+def write_header(path: Path, names: list, srgb: bool) -> None:
+    """The C header (calib.tables.cheader) of presets `names` on the thesis' rig and light
+    model; `srgb`: for framebuffer_srgb (calib_apply_lights() enables GL_FRAMEBUFFER_SRGB)."""
     with tempfile.TemporaryDirectory() as tmp:
         scene = Path(tmp) / "library.toml"
         scene.write_text(tomli_w.dumps({
             "light_model": {"preset": "thesis"}, "rig": {"preset": "thesis"},
-            "materials": {name: {"preset": name} for name in library},
-            "objects": [{"mesh": "box", "material": next(iter(library))}]}))
+            "render": {"framebuffer_srgb": srgb},
+            "materials": {name: {"preset": name} for name in names},
+            "objects": [{"mesh": "box", "material": names[0]}]}))
         table = build_table(scene)
-        table["source"]["scene"] = "the measured presets (model/presets_measured.toml)"
-        HEADER.write_text(to_c(table, "CALIB_PRESETS_MEASURED_H"))
+        table["source"]["scene"] = (f"the measured {'linear-light ' if srgb else ''}presets "
+                                    "(model/presets_measured.toml)")
+        guard = "CALIB_PRESETS_MEASURED_LINEAR_H" if srgb else "CALIB_PRESETS_MEASURED_H"
+        path.write_text(to_c(table, guard))
 
 
 def markdown(res: dict) -> str:
     """The table of docs/benchmarks.md: per folder (cold cache) and the whole set."""
-    out = ["| folder | status | steps | compile (s) | solve (s) | whole fit (s) | ΔE00 fit | "
-           "ΔE00 held out |", "|---|---|---:|---:|---:|---:|---:|---:|"]
+    out = ["| folder | mode | status | steps | compile (s) | solve (s) | whole fit (s) | "
+           "ΔE00 fit | ΔE00 held out |", "|---|---|---|---:|---:|---:|---:|---:|---:|"]
     for r in res["folders"]:
-        out.append(f"| {r['folder']} | {r['status']} | {r['steps']} | {r['compile_s']:.1f} | "
+        out.append(f"| {r['folder']} | {r.get('mode', 'display')} | {r['status']} | "
+                   f"{r['steps']} | {r['compile_s']:.1f} | "
                    f"{r['run_s']:.2f} | {r['wall_s']:.1f} | {r['fit_errors']['delta_e_mean']:.2f} "
                    f"| {r['holdout_errors']['delta_e_mean']:.2f} |")
     s = res["seconds"]
-    out.append(f"| **all {len(res['folders'])}** | | | | | **{s['cold']:.1f}** cold, "
+    out.append(f"| **all {len(res['folders'])} fits** | | | | | | **{s['cold']:.1f}** cold, "
                f"**{s['warm']:.1f}** warm | | |")
     return "\n".join(out)
+
+
+def linear_markdown(res: dict) -> str:
+    """The table of docs/references.md: per material, held-out mean and highlight ΔE00 of
+    each mode, all against the same targets."""
+    by = {(r["folder"], r.get("mode", "display")): r["holdout_errors"] for r in res["folders"]}
+    modes = [m for m in MODES if any(k[1] == m for k in by)]
+    out = ["| material | " + " | ".join(f"{MODE_TITLES[m]} mean | highlight" for m in modes)
+           + " |", "|---|" + "---:|---:|" * len(modes)]
+    for f in MATERIALS:
+        cells = [f"{by[f, m]['delta_e_mean']:.2f} | {by[f, m]['delta_e_highlight']:.2f}"
+                 if (f, m) in by else "– | –" for m in modes]
+        out.append(f"| {f} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+MODE_TITLES = {"display": "pbr_ (display)", "linear": "pbr_linear_",
+               "linear_inverse": "linear, 1/d² rig"}
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--folders", nargs="+", default=list(MATERIALS + STRUCTURES))
+    ap.add_argument("--modes", nargs="+", choices=list(MODES), default=list(MODES),
+                    help="display: the thesis' renderer; linear: framebuffer_srgb; "
+                         "linear_inverse: linear light under the 1/d² rig (compared, not shipped)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "preset_library.json")
     ap.add_argument("--tables", type=Path, metavar="JSON",
                     help="only print the Markdown table of a JSON this script wrote")
     a = ap.parse_args(argv)
     if a.tables:
-        print(markdown(json.loads(a.tables.read_text())))
+        res = json.loads(a.tables.read_text())
+        print(markdown(res) + "\n\n" + linear_markdown(res))
         return 0
     index = json.loads((REFS / "references.json").read_text())
     load0 = os.getloadavg()
     with tempfile.TemporaryDirectory() as cache:
         programs.use_cache(cache)
         print("cold (empty compilation cache):", flush=True)
-        results, cold = run_all(a.folders)
-        print(f"  all {len(a.folders)} folders: {cold:.1f} s", flush=True)
+        todo = jobs(a.folders, a.modes)
+        results, cold = run_all(todo)
+        print(f"  all {len(todo)} fits: {cold:.1f} s", flush=True)
         print("warm (the programs from that cache, as a second process gets them):", flush=True)
-        _, warm = run_all(a.folders)
-        print(f"  all {len(a.folders)} folders: {warm:.1f} s", flush=True)
-    write_library(results, index)
+        _, warm = run_all(todo)
+        print(f"  all {len(todo)} fits: {warm:.1f} s", flush=True)
     from bench_render import machine_facts  # noqa: PLC0415
 
     a.out.write_text(json.dumps({
         "command": COMMAND + " " + " ".join(argv or sys.argv[1:]), "date": now(),
         "machine": {**machine_facts(), "loadavg_start": load0, "loadavg_end": os.getloadavg()},
         "seconds": {"cold": cold, "warm": warm}, "folders": results}, indent=1) + "\n")
-    print(markdown(json.loads(a.out.read_text())))
-    print(f"wrote {PRESETS.relative_to(ROOT)}, {HEADER.relative_to(ROOT)} and {a.out}")
+    write_library(results, index)
+    res = json.loads(a.out.read_text())
+    print(markdown(res) + "\n\n" + linear_markdown(res))
+    print(f"wrote {PRESETS.relative_to(ROOT)}, {HEADER.relative_to(ROOT)}, "
+          f"{HEADER_LINEAR.relative_to(ROOT)} and {a.out}")
     return 0
 
 
