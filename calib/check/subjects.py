@@ -1,7 +1,8 @@
 """What a check renders: a scene file's own scene, or, for a preset file (presets.toml's
 layout: `[materials.NAME]` entries, as model/presets_measured.toml), each preset placed on the
 reference scene its `provenance.reference` folder holds (`<folder>/scene.toml`), in place of
-that scene's material.
+that scene's material, drawn in linear light (`[render] framebuffer_srgb = true`) where its
+provenance says `framebuffer_srgb = true` (the library's pbr_linear_* presets).
 
     subjects(path) -> [Subject(label, scene), ...]
 """
@@ -61,6 +62,8 @@ def preset_scene(path: Path, name: str, entry: dict):
         raise CheckError(f"{path}: preset {name}: {folder}/scene.toml has materials "
                          f"{sorted(materials)}; cannot tell which one the preset replaces")
     materials[target] = {k: entry[k] for k in VALUES if k in entry}
+    if (entry.get("provenance") or {}).get("framebuffer_srgb") is True:
+        doc.setdefault("render", {})["framebuffer_srgb"] = True   # fitted in linear light
     return loads_scene(tomli_w.dumps(doc), folder, f"{folder / 'scene.toml'} with preset {name}")
 
 
