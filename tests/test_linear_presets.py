@@ -57,7 +57,7 @@ def test_each_material_has_a_linear_preset_fitted_for_framebuffer_srgb():
         assert preset_entry("materials", twin)["provenance"]["framebuffer_srgb"] is False
         assert prov["reference"] == preset_entry("materials", twin)["provenance"]["reference"]
         # a fit of its own, not the display preset copied: linear light needs other constants
-        assert not np.array_equal(_bits(raw[name]["diffuse"]), _bits(raw[twin]["diffuse"]))
+        assert not np.array_equal(_bits(raw[name]["ambient"]), _bits(raw[twin]["ambient"]))
 
 
 @pytest.mark.parametrize("name", LINEAR)
