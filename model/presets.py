@@ -1,6 +1,8 @@
 """The shipped presets, read once: the thesis' constants (`presets.toml`, seed section 3.3,
 exactly as its C code sets them) and the library fitted to physically based references
-(`presets_measured.toml`, written by experiments/preset_library.py).
+(`presets_measured.toml`, written by experiments/preset_library.py: `pbr_<material>` for the
+thesis' renderer, `pbr_linear_<material>` for `[render] framebuffer_srgb = true`, which their
+provenance states as `framebuffer_srgb`).
 
     preset("materials", "steel")   -> {"ambient": [...], ..., "shininess": 80.0}
     preset_names("materials")      -> ("masonry", "concrete", "aluminum", "wood", "steel", ...)
