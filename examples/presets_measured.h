@@ -1,6 +1,6 @@
 /*
  * CALIB_PRESETS_MEASURED_H: OpenGL 1.x lighting constants exported by calib 0.2.0
- * from the measured presets (model/presets_measured.toml) (view 0, sha256 fa6f462e551f162cbd81a9dd8c8366c4a8c2902349a0f13f428c01de6ab0e211) on 2026-12-17T15:26:38Z.
+ * from the measured presets (model/presets_measured.toml) (view 0, sha256 fa6f462e551f162cbd81a9dd8c8366c4a8c2902349a0f13f428c01de6ab0e211) on 2026-12-17T15:44:44Z.
  *
  * calib_apply_material(face, CALIB_<NAME>) replaces the thesis' switch (seed, section
  * 3.3.3): it sets GL_AMBIENT, GL_DIFFUSE, GL_SPECULAR, GL_EMISSION and GL_SHININESS.
@@ -58,16 +58,16 @@ static const GLfloat PBR_ALUMINUM_BRUSHED_DIFFUSE[4] = { 0.030291086f, 0.0272300
 static const GLfloat PBR_ALUMINUM_BRUSHED_SPECULAR[4] = { 1.0f, 1.0f, 1.0f, 1.0f };
 static const GLfloat PBR_ALUMINUM_BRUSHED_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
 static const GLfloat PBR_ALUMINUM_BRUSHED_SHININESS = 14.035679f;
-static const GLfloat PBR_WOOD_AMBIENT[4] = { 0.6825525f, 0.6296872f, 0.489309f, 1.0f };
-static const GLfloat PBR_WOOD_DIFFUSE[4] = { 0.13708983f, 0.0f, 0.0f, 1.0f };
-static const GLfloat PBR_WOOD_SPECULAR[4] = { 0.6295864f, 0.81662655f, 0.5914092f, 1.0f };
+static const GLfloat PBR_WOOD_AMBIENT[4] = { 0.67696047f, 0.61849606f, 0.48616123f, 1.0f };
+static const GLfloat PBR_WOOD_DIFFUSE[4] = { 0.1437237f, 0.014694377f, 0.0f, 1.0f };
+static const GLfloat PBR_WOOD_SPECULAR[4] = { 0.58895373f, 0.7386035f, 0.5296742f, 1.0f };
 static const GLfloat PBR_WOOD_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
-static const GLfloat PBR_WOOD_SHININESS = 25.398417f;
-static const GLfloat PBR_STEEL_AMBIENT[4] = { 0.5322624f, 0.52155256f, 0.5004011f, 1.0f };
-static const GLfloat PBR_STEEL_DIFFUSE[4] = { 0.031572863f, 0.02075426f, 0.002295767f, 1.0f };
+static const GLfloat PBR_WOOD_SHININESS = 23.68502f;
+static const GLfloat PBR_STEEL_AMBIENT[4] = { 0.53458923f, 0.5250753f, 0.49939573f, 1.0f };
+static const GLfloat PBR_STEEL_DIFFUSE[4] = { 0.025517907f, 0.012493626f, 0.0f, 1.0f };
 static const GLfloat PBR_STEEL_SPECULAR[4] = { 1.0f, 1.0f, 1.0f, 1.0f };
 static const GLfloat PBR_STEEL_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
-static const GLfloat PBR_STEEL_SHININESS = 16.0f;
+static const GLfloat PBR_STEEL_SHININESS = 14.435997f;
 
 /* Light model and lights. */
 static const GLfloat CALIB_LIGHT_MODEL_AMBIENT[4] = { 0.3f, 0.3f, 0.3f, 1.0f };

@@ -1,6 +1,6 @@
 /*
  * CALIB_PRESETS_MEASURED_LINEAR_H: OpenGL 1.x lighting constants exported by calib 0.2.0
- * from the measured linear-light presets (model/presets_measured.toml) (view 0, sha256 6a447ad6bbc986e68fffa84eb0fe10045ef64b97aa5f67d9fbf791473a3edf1a) on 2026-12-17T15:26:38Z.
+ * from the measured linear-light presets (model/presets_measured.toml) (view 0, sha256 6a447ad6bbc986e68fffa84eb0fe10045ef64b97aa5f67d9fbf791473a3edf1a) on 2026-12-17T15:44:44Z.
  *
  * calib_apply_material(face, CALIB_<NAME>) replaces the thesis' switch (seed, section
  * 3.3.3): it sets GL_AMBIENT, GL_DIFFUSE, GL_SPECULAR, GL_EMISSION and GL_SHININESS.
@@ -67,21 +67,21 @@ static const GLfloat PBR_LINEAR_ALUMINUM_POLISHED_DIFFUSE[4] = { 0.0f, 0.0f, 0.0
 static const GLfloat PBR_LINEAR_ALUMINUM_POLISHED_SPECULAR[4] = { 1.0f, 1.0f, 1.0f, 1.0f };
 static const GLfloat PBR_LINEAR_ALUMINUM_POLISHED_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
 static const GLfloat PBR_LINEAR_ALUMINUM_POLISHED_SHININESS = 67.317696f;
-static const GLfloat PBR_LINEAR_ALUMINUM_BRUSHED_AMBIENT[4] = { 0.23924722f, 0.23862295f, 0.24103023f, 1.0f };
-static const GLfloat PBR_LINEAR_ALUMINUM_BRUSHED_DIFFUSE[4] = { 0.08350841f, 0.078955285f, 0.07644892f, 1.0f };
+static const GLfloat PBR_LINEAR_ALUMINUM_BRUSHED_AMBIENT[4] = { 0.23823623f, 0.23760445f, 0.2400274f, 1.0f };
+static const GLfloat PBR_LINEAR_ALUMINUM_BRUSHED_DIFFUSE[4] = { 0.08394287f, 0.07922911f, 0.07672122f, 1.0f };
 static const GLfloat PBR_LINEAR_ALUMINUM_BRUSHED_SPECULAR[4] = { 1.0f, 1.0f, 1.0f, 1.0f };
 static const GLfloat PBR_LINEAR_ALUMINUM_BRUSHED_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
-static const GLfloat PBR_LINEAR_ALUMINUM_BRUSHED_SHININESS = 12.699208f;
-static const GLfloat PBR_LINEAR_WOOD_AMBIENT[4] = { 0.41883934f, 0.3562077f, 0.20570138f, 1.0f };
-static const GLfloat PBR_LINEAR_WOOD_DIFFUSE[4] = { 0.22274636f, 1.3661183e-09f, 2.1504483e-15f, 1.0f };
-static const GLfloat PBR_LINEAR_WOOD_SPECULAR[4] = { 1.0f, 1.0f, 0.51779526f, 1.0f };
+static const GLfloat PBR_LINEAR_ALUMINUM_BRUSHED_SHININESS = 11.50175f;
+static const GLfloat PBR_LINEAR_WOOD_AMBIENT[4] = { 0.41760793f, 0.350006f, 0.2029448f, 1.0f };
+static const GLfloat PBR_LINEAR_WOOD_DIFFUSE[4] = { 0.21575463f, 0.0f, 0.0f, 1.0f };
+static const GLfloat PBR_LINEAR_WOOD_SPECULAR[4] = { 1.0f, 0.99999475f, 0.43510842f, 1.0f };
 static const GLfloat PBR_LINEAR_WOOD_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
-static const GLfloat PBR_LINEAR_WOOD_SHININESS = 20.158735f;
-static const GLfloat PBR_LINEAR_STEEL_AMBIENT[4] = { 0.23377517f, 0.22729066f, 0.21383768f, 1.0f };
-static const GLfloat PBR_LINEAR_STEEL_DIFFUSE[4] = { 0.05662721f, 0.03495107f, 0.0f, 1.0f };
+static const GLfloat PBR_LINEAR_WOOD_SHININESS = 17.9402f;
+static const GLfloat PBR_LINEAR_STEEL_AMBIENT[4] = { 0.22924154f, 0.22475196f, 0.21396239f, 1.0f };
+static const GLfloat PBR_LINEAR_STEEL_DIFFUSE[4] = { 0.06694209f, 0.041009553f, 0.0f, 1.0f };
 static const GLfloat PBR_LINEAR_STEEL_SPECULAR[4] = { 1.0f, 1.0f, 1.0f, 1.0f };
 static const GLfloat PBR_LINEAR_STEEL_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
-static const GLfloat PBR_LINEAR_STEEL_SHININESS = 12.699208f;
+static const GLfloat PBR_LINEAR_STEEL_SHININESS = 12.0800495f;
 
 /* Light model and lights. */
 static const GLfloat CALIB_LIGHT_MODEL_AMBIENT[4] = { 0.3f, 0.3f, 0.3f, 1.0f };
