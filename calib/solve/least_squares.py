@@ -377,7 +377,8 @@ def solution_of(problem, solver: str, out, compile_s: float, run_s: float,
     values = params.values(np.asarray(u, np.float64))
     code = int(code)
     status = RESULT_NAMES[code] if code < len(RESULT_NAMES) else "failed"
-    if code == 0 and not stationary(float(gain), float(cost) + problem.const):
+    if code == 0 and not stationary(float(gain), float(cost) + problem.const,
+                                     problem.n_values):
         status = NOT_STATIONARY
     return Solution(problem, values, state_of(params, values, problem.dtype), status,
                     status == "successful",

@@ -7,7 +7,7 @@ passes that test wherever it is. The first-order conditions with bounds say more
 off its bound, nor one on it whose descent points into its range, may lower the cost alone.
 
     gain = one_value_gain(values, r, J, params.bounds())     # in a compiled program
-    stationary(gain, cost)                                    # on the host
+    stationary(gain, cost, n_values)                          # on the host
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import jax.numpy as jnp
 NOT_STATIONARY = "not_stationary"   # the status of a "successful" end that is not stationary
 STATIONARY = 1e-6   # the fraction of the cost one value alone may still remove at an optimum
 AT_BOUND = 1e-9     # a value this close to a bound (a fraction of its range) is on it
-FLOOR = 1e-16       # Σr² gains below this count as none (a target matched exactly)
+EXACT = 1e-7        # a residual this small per observed value (RMS) is a target matched exactly
 
 
 def one_value_gain(values: jax.Array, r: jax.Array, J: jax.Array, bounds) -> jax.Array:
@@ -39,7 +39,11 @@ def one_value_gain(values: jax.Array, r: jax.Array, J: jax.Array, bounds) -> jax
     return jnp.max(gain, initial=0.0)
 
 
-def stationary(gain: float, cost: float) -> bool:
+def stationary(gain: float, cost: float, n_values: int = 1) -> bool:
     """Whether an end whose `one_value_gain` is `gain` and whose Σr² (all rows, the reduced
-    residual's constant included) is `cost` is stationary: gain ≤ STATIONARY·cost + FLOOR."""
-    return gain <= STATIONARY * max(cost, 0.0) + FLOOR
+    residual's constant included) is `cost`, over `n_values` observed values, is stationary:
+    gain ≤ STATIONARY·cost, or the cost itself at the rounding of an exact match (RMS residual
+    ≤ EXACT; there r is rounding, whose projection on one column need not vanish, and a gain
+    is at most the cost)."""
+    cost = max(cost, 0.0)
+    return gain <= STATIONARY * cost or cost <= n_values * EXACT ** 2
