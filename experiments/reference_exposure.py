@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from calib.tables.io import read_png16
+
 CLIP_LIMIT = 0.01
 """The largest share of a folder's counted display values that may be 255."""
 STEPS_PER_STOP = 3
@@ -52,17 +54,6 @@ def camera_exposure(values: np.ndarray, limit: float = CLIP_LIMIT) -> tuple[floa
             return k, j
     raise ValueError(f"no camera exposure down to 2^-{MAX_STEPS // STEPS_PER_STOP} clips at "
                      f"most {limit:.0%} of the display values")
-
-
-def read_png16(path: Path) -> np.ndarray:
-    """(H, W, 3) uint16 of a 16-bit RGB PNG (pypng: Pillow would read 8 of its bits)."""
-    import png
-
-    width, height, rows, info = png.Reader(filename=str(path)).asDirect()
-    if info["bitdepth"] != 16 or info["planes"] != 3:
-        raise ValueError(f"{path}: a {info['bitdepth']}-bit, {info['planes']}-channel PNG; "
-                         "expected 16-bit RGB")
-    return np.vstack([np.asarray(r, np.uint16) for r in rows]).reshape(height, width, 3)
 
 
 def counted_radiance(folder: Path, scale: float) -> list[np.ndarray]:

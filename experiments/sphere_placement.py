@@ -48,14 +48,12 @@ def sphere_center(silhouette: np.ndarray, projection: np.ndarray, modelview: np.
 def check() -> None:
     """The shipped set: the sphere's silhouette as the union over the 12 shots of the pixels
     any light reaches (the left of the two shapes), placed and compared with scene.toml."""
-    import png
+    from calib.tables.io import read_png16
 
     scene = load_scene(ROOT / "examples" / "photos" / "scene.toml")
     lit = np.zeros((scene.height, scene.width), bool)
     for view in scene.views:
-        _, _, rows, _ = png.Reader(filename=str(view.target)).asDirect()
-        lit |= (np.vstack([np.asarray(r, np.uint16) for r in rows]) > 0).reshape(
-            scene.height, scene.width, 3).any(-1)
+        lit |= (read_png16(view.target) > 0).any(-1)
     from scipy import ndimage
 
     labels, n = ndimage.label(lit)

@@ -168,7 +168,7 @@ def image_size(path) -> tuple[int, int] | None:
         return None
 
 
-def _read_png16(path: Path) -> np.ndarray:
+def read_png16(path: Path) -> np.ndarray:
     """A 16-bit PNG as (H, W, C) uint16: imageio's default PNG plugin (Pillow) would
     return 8 bits of it."""
     import png
@@ -248,7 +248,7 @@ def _read_image(path, width: int, height: int, what: str) -> Image:
         raise ValueError(f"{path}: {what} image is {size[0]}x{size[1]}; the scene's viewport "
                          f"is {width}x{height}")
     try:
-        img = _read_png16(path) if _png_bit_depth(head) == 16 else np.asarray(iio.imread(path))
+        img = read_png16(path) if _png_bit_depth(head) == 16 else np.asarray(iio.imread(path))
     except PILImage.DecompressionBombError as e:
         raise ValueError(f"{path}: the {what} image is too large to decode safely ({e}); the "
                          f"viewport is {width}x{height}") from None
