@@ -19,6 +19,7 @@ channel values. The model takes the exact curve, as the GL specification states 
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -26,6 +27,7 @@ import numpy as np
 SRGB_KNEE = 0.0031308
 
 
+@jax.jit   # one fused program (on the host, not one per operation)
 def srgb_encode(c) -> jnp.ndarray:
     """The sRGB transfer function, linear c -> encoded V, elementwise (any shape, its dtype):
     V = 12.92 c for c <= 0.0031308, else 1.055 c^(1/2.4) - 0.055.

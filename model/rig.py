@@ -30,6 +30,7 @@ SIGNS = np.array([[1, 1, 1], [-1, -1, -1], [-1, 1, 1], [1, -1, 1], [1, 1, -1]], 
 RIG_LIGHTS = len(SIGNS)  # the rig's lights are GL_LIGHT0..4; a scene's own lights follow
 
 
+@jax.jit   # one fused program (on the host, not one per operation)
 def thesis_attenuation(view_scale: jax.Array) -> jax.Array:
     """The thesis' rule: S^(−1/3) for S > 1, else 1/S (S > 0)."""
     s = jnp.asarray(view_scale)
@@ -60,25 +61,32 @@ class Rig(eqx.Module):
 
     def lights(self, eye, center) -> tuple[Light, ...]:
         """GL_LIGHT0..4 for a camera at `eye` looking at `center` (world coordinates (3,),
-        numbers or traced arrays)."""
-        atten = self.atten()
-        eye, center = (jnp.asarray(x, atten.dtype) for x in (eye, center))
-        dist = jnp.sqrt(jnp.sum((eye - center) ** 2))
-        d = (eye - center) / dist
-        zero = jnp.zeros_like(atten)
-        out = []
-        for k, sigma in enumerate(SIGNS):
-            offset = jnp.asarray(sigma, atten.dtype) * d * self.factors * dist / self.view_scale
-            pos = jnp.concatenate([center + offset, jnp.ones((1,), atten.dtype)])
-            linear = zero if k == 0 else atten
-            constant, quadratic = atten, zero
-            if self.falloff == "inverse_square":
-                reach = jnp.sqrt(jnp.sum(offset * offset))         # D_k, light k to the center
-                quadratic = (atten + linear * reach) / (reach * reach)
-                constant, linear = zero, zero
-            out.append(eqx.tree_at(
-                lambda l: (l.ambient, l.diffuse, l.specular, l.position, l.constant_attenuation,
-                           l.linear_attenuation, l.quadratic_attenuation),
-                Light.make(k, frame="world"),
-                (self.ambient, self.diffuse, self.specular, pos, constant, linear, quadratic)))
-        return tuple(out)
+        numbers or traced arrays). One compiled program: on the host (a fit's setup, every
+        view) the placement would otherwise run as some forty small programs of one op."""
+        return _placed(self, eye, center)
+
+
+@jax.jit
+def _placed(rig: Rig, eye, center) -> tuple[Light, ...]:
+    """`Rig.lights`, traced once per rig structure."""
+    atten = rig.atten()
+    eye, center = (jnp.asarray(x, atten.dtype) for x in (eye, center))
+    dist = jnp.sqrt(jnp.sum((eye - center) ** 2))
+    d = (eye - center) / dist
+    zero = jnp.zeros_like(atten)
+    out = []
+    for k, sigma in enumerate(SIGNS):
+        offset = jnp.asarray(sigma, atten.dtype) * d * rig.factors * dist / rig.view_scale
+        pos = jnp.concatenate([center + offset, jnp.ones((1,), atten.dtype)])
+        linear = zero if k == 0 else atten
+        constant, quadratic = atten, zero
+        if rig.falloff == "inverse_square":
+            reach = jnp.sqrt(jnp.sum(offset * offset))         # D_k, light k to the center
+            quadratic = (atten + linear * reach) / (reach * reach)
+            constant, linear = zero, zero
+        out.append(eqx.tree_at(
+            lambda l: (l.ambient, l.diffuse, l.specular, l.position, l.constant_attenuation,
+                       l.linear_attenuation, l.quadratic_attenuation),
+            Light.make(k, frame="world"),
+            (rig.ambient, rig.diffuse, rig.specular, pos, constant, linear, quadratic)))
+    return tuple(out)

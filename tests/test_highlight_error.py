@@ -45,3 +45,28 @@ def test_a_matte_fit_of_a_highlight_scores_well_on_the_mean_and_badly_on_the_hig
     assert e["delta_e_mean"] < 2 and e["delta_e_highlight"] > 5 * e["delta_e_mean"]
     same = image_errors(target, target, on, on)
     assert same["delta_e_highlight"] == 0
+
+
+def test_errors_over_a_mask_are_those_of_the_whole_image_cut_to_the_mask():
+    """image_errors works on the counted pixels only (ΔE00 on them, SSIM on their bounding
+    box): the numbers are those of the whole image's ΔE00 (colour-science) and SSIM map
+    (skimage) taken at the counted pixels, for masks at the image's edges and corners too."""
+    from skimage.metrics import structural_similarity
+
+    rng = np.random.default_rng(1)
+    for rows, cols in [(slice(0, 3), slice(10, 30)), (slice(20, 48), slice(37, 48)),
+                       (slice(5, 6), slice(0, 1)), (slice(0, 48), slice(0, 48))]:
+        target = np.rint(rng.random((48, 48, 3)) * 255) / 255
+        fitted = np.clip(target + rng.normal(0, 0.03, target.shape), 0, 1)
+        counted = np.zeros((48, 48), bool)
+        counted[rows, cols] = True
+        e = image_errors(fitted, target, counted, counted)
+        pred8 = np.rint(fitted * 255) / 255
+        de = colour.delta_E(lab(pred8), lab(target), method="CIE 2000")[counted]
+        _, ssim_map = structural_similarity(pred8, target, channel_axis=2, data_range=1.0,
+                                            full=True)
+        np.testing.assert_allclose(e["delta_e_mean"], de.mean(), rtol=1e-6)
+        np.testing.assert_allclose(e["delta_e_p95"], np.percentile(de, 95), rtol=1e-6)
+        np.testing.assert_allclose(e["ssim"], ssim_map.mean(axis=-1)[counted].mean(),
+                                   rtol=1e-10)
+        assert e["pixels"] == counted.sum()

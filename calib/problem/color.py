@@ -68,6 +68,7 @@ def _safe_sqrt(s: jax.Array) -> jax.Array:
     return jnp.where(pos, jnp.sqrt(jnp.where(pos, s, 1.0)), 0.0)
 
 
+@jax.jit   # one fused program (on the host, not one per operation)
 def srgb_to_linear(c) -> jax.Array:
     """sRGB EOTF (IEC 61966-2-1): encoded V -> linear L, elementwise (any shape).
 

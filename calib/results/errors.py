@@ -31,6 +31,7 @@ LABELS = {"rmse_255": "RMSE (of 255)", "delta_e_mean": "mean ΔE00",
 """What a person calls each image error (tables and pictures print these, not the keys)."""
 FRACTIONS = ("saturated_target", "saturated_fit")   # printed as percentages
 HIGHLIGHT = 0.05
+SSIM_WINDOW = 7   # skimage's default window side
 """The fraction of a target's counted pixels, its brightest, that `delta_e_highlight` averages."""
 
 
@@ -46,15 +47,26 @@ def _delta_e(_, pred, target) -> jax.Array:
     return delta_e_2000_srgb(pred, target)
 
 
-def compile_ahead(height: int, width: int) -> None:
-    """Start compiling `image_errors`' program for (height, width) images in the background."""
-    pixels = jax.ShapeDtypeStruct((height * width, 3), np.float64)
-    ahead(_delta_e, None, pixels, pixels)
+def bucket(n: int) -> int:
+    """The pixel count `delta_e`'s program is compiled for, for n pixels: the next power of
+    two, at least 1024 (a few programs serve every view and mask)."""
+    return max(1024, 1 << max(int(n) - 1, 0).bit_length())
+
+
+def compile_ahead(*counts: int) -> None:
+    """Start compiling `delta_e`'s programs for these pixel counts in the background."""
+    for size in sorted({bucket(n) for n in counts}):
+        pixels = jax.ShapeDtypeStruct((size, 3), np.float64)
+        ahead(_delta_e, None, pixels, pixels)
 
 
 def delta_e(pred: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """(N,) CIEDE2000 between display colors (N, 3) and (N, 3)."""
-    return np.asarray(compiled(_delta_e, None, pred, target)(pred, target))
+    """(N,) CIEDE2000 between display colors (N, 3) and (N, 3), computed on N padded to its
+    `bucket` (the padding is black against black)."""
+    n = len(pred)
+    pad = lambda x: np.concatenate([np.asarray(x, np.float64), np.zeros((bucket(n) - n, 3))])
+    pred, target = pad(pred), pad(target)
+    return np.asarray(compiled(_delta_e, None, pred, target)(pred, target))[:n]
 
 
 def highlight(target: np.ndarray, on: np.ndarray, fraction: float = HIGHLIGHT) -> np.ndarray:
@@ -63,11 +75,34 @@ def highlight(target: np.ndarray, on: np.ndarray, fraction: float = HIGHLIGHT) -
     one pixel when any is on. Ties at the threshold are all kept."""
     if not on.any():
         return on
-    lum = np.asarray(srgb_to_linear(np.asarray(target, np.float64))) \
+    lum = np.asarray(srgb_to_linear(np.asarray(target, np.float64)[on])) \
         @ np.array([0.2126, 0.7152, 0.0722])
     k = max(1, int(round(fraction * on.sum())))
-    threshold = np.sort(lum[on])[-k]
-    return on & (lum >= threshold)
+    threshold = np.sort(lum)[-k]
+    out = np.zeros_like(on)
+    out[on] = lum >= threshold
+    return out
+
+
+def _ssim(pred: np.ndarray, target: np.ndarray, counted: np.ndarray) -> float:
+    """Mean SSIM (skimage's, 7 × 7 windows, channels averaged) over the counted pixels, on the
+    counted pixels' bounding box widened by the window: there every counted pixel's window
+    is the one of the whole image, so the value is the whole image's."""
+    from skimage.metrics import structural_similarity
+
+    if not counted.any():
+        return float("nan")
+
+    def span(hits, n):   # the counted extent and a window's reach, at least a window wide
+        lo, hi = max(hits[0] - SSIM_WINDOW // 2 - 1, 0), min(hits[-1] + SSIM_WINDOW // 2 + 2, n)
+        hi = max(hi, min(lo + SSIM_WINDOW, n))
+        return slice(max(min(lo, hi - SSIM_WINDOW), 0), hi)
+
+    box = (span(np.flatnonzero(counted.any(axis=1)), counted.shape[0]),
+           span(np.flatnonzero(counted.any(axis=0)), counted.shape[1]))
+    _, ssim_map = structural_similarity(pred[box], target[box], channel_axis=2,
+                                        data_range=1.0, full=True, win_size=SSIM_WINDOW)
+    return float(ssim_map.mean(axis=-1)[counted[box]].mean())
 
 
 def image_errors(fitted: np.ndarray, target: np.ndarray, counted: np.ndarray,
@@ -75,21 +110,18 @@ def image_errors(fitted: np.ndarray, target: np.ndarray, counted: np.ndarray,
     """Errors of the 8-bit frame of `fitted` (H, W, 3) against `target` (H, W, 3) display
     values over the `counted` (H, W) pixels; the highlight's and the saturation over the
     counted pixels the scene `covered` (not the background)."""
-    from skimage.metrics import structural_similarity
-
     pred8 = to_uint8(fitted) / 255.0
+    target = np.asarray(target)
     diff = (pred8 - target)[counted] * 255
-    # (over the whole image, then cut: one compiled program for every view of this size)
-    de = delta_e(pred8.reshape(-1, 3), np.asarray(target).reshape(-1, 3))[counted.reshape(-1)]
-    _, ssim_map = structural_similarity(pred8, target, channel_axis=2, data_range=1.0, full=True)
+    de = delta_e(pred8[counted], target[counted])
     on = counted & covered
-    bright = highlight(target, on).reshape(-1)[counted.reshape(-1)]
+    bright = highlight(target, on)[counted]
     sat = lambda img: float(np.mean((img[on] >= 254.5 / 255) | (img[on] <= 0.5 / 255))) \
         if on.any() else 0.0
     return {"rmse_255": float(np.sqrt(np.mean(diff ** 2))), "delta_e_mean": float(de.mean()),
             "delta_e_p95": float(np.percentile(de, 95)),
             "delta_e_highlight": float(de[bright].mean()) if bright.any() else 0.0,
-            "ssim": float(ssim_map.mean(axis=-1)[counted].mean()),
+            "ssim": _ssim(pred8, target, counted),
             "saturated_target": sat(target), "saturated_fit": sat(pred8),
             "pixels": int(counted.sum())}
 

@@ -61,7 +61,7 @@ def compile_ahead(problem, held: dict | None = None) -> None:
 
     batches = stack(_shots(problem, held), sizes=lambda _: 0)
     ahead(_images, None, batches, problem.params.base)
-    errors_ahead(problem.scene.height, problem.scene.width)
+    errors_ahead(*(int(t.counted.sum()) for t in problem.targets))
 
 
 def holdout_shots(problem) -> dict:

@@ -66,6 +66,7 @@ class ScanPlan:
     blocks: tuple
     all_colors: tuple
     reduced: bool
+    channels: tuple = ()   # per scanned group, per block: the color channel its rows read
 
 
 def plan_of(problem, scanned, all_colors) -> ScanPlan:
@@ -73,12 +74,13 @@ def plan_of(problem, scanned, all_colors) -> ScanPlan:
     components, color components), and `all_colors` (component arrays)."""
     channel = np.concatenate([np.arange(g.size) for g in problem.params.groups])
     as_tuple = lambda c: tuple(int(j) for j in c)
-    blocks = tuple(tuple(as_tuple(np.flatnonzero(channel[np.asarray(c, int)] == ch))
-                         for ch in np.unique(channel[np.asarray(c, int)])) for _, c in scanned)
+    channels = tuple(as_tuple(np.unique(channel[np.asarray(c, int)])) for _, c in scanned)
+    blocks = tuple(tuple(as_tuple(np.flatnonzero(channel[np.asarray(c, int)] == ch)) for ch in chs)
+                   for (_, c), chs in zip(scanned, channels))
     return ScanPlan(config(problem), tuple(as_tuple(s) for s, _ in scanned),
                     tuple(as_tuple(c) for _, c in scanned), blocks,
                     as_tuple(np.concatenate([np.asarray(c, int) for c in all_colors] or [[]])),
-                    problem.views[0].geometry.vertex_mix)
+                    problem.views[0].geometry.vertex_mix, channels)
 
 
 class ScanView(eqx.Module):
@@ -183,15 +185,25 @@ def _reduced_terms(plan, data, v):
         names = view.geometry.material_names
         reads = np.array([[t is None or n in t for t in touch] for n in names], np.float64)
         material = jnp.asarray(view.geometry.material)[jnp.asarray(view.corner)[:, 0]]
-        D = Ds[..., np.asarray(shared, int)] * jnp.asarray(reads)[material][:, None, None, :]
-        resid = jnp.einsum("kcrs,ksc->krc", view.G, C) - jnp.swapaxes(view.b, 1, 2)
+        reads = jnp.asarray(reads)[material]                              # (K, columns)
+        # a column moves only its own channel's rows (module: `blocks`), so each block's
+        # normal equations are formed from that channel alone: H has no entry between blocks
+        resid = jnp.sum(jnp.moveaxis(view.G, 1, -1) * C[:, None], axis=2) \
+            - jnp.swapaxes(view.b, 1, 2)                                   # (K, R, 3)
         out = []
         for i, cols in enumerate(plan.colors):
-            Di = D[..., np.asarray([at[j] for j in cols], int)]          # (K, R, 3, k)
             m = view.member[:, i]
-            GD = jnp.einsum("kcrs,kscb->krcb", view.G, Di)
-            out.append((jnp.einsum("k,krca,krcb->ab", m, Di, GD),
-                        jnp.einsum("k,krca,krc->a", m, Di, resid)))
+            H = jnp.zeros((len(cols), len(cols)), Ds.dtype)
+            q = jnp.zeros(len(cols), Ds.dtype)
+            for block, ch in zip(plan.blocks[i], plan.channels[i]):
+                idx = np.asarray([at[cols[b]] for b in block], int)
+                Dc = Ds[:, :, ch][..., np.asarray(shared, int)[idx]] * reads[:, None, idx]
+                GDc = jnp.sum(view.G[:, ch, :, :, None] * Dc[:, None], axis=2)  # (K, R, b)
+                mD = (m[:, None, None] * Dc).reshape(-1, len(block))
+                ix = np.asarray(block, int)
+                H = H.at[np.ix_(ix, ix)].set(mD.T @ GDc.reshape(mD.shape))
+                q = q.at[ix].set(mD.T @ resid[:, :, ch].reshape(-1))
+            out.append((H, q))
         quad = jnp.einsum("krc,krs,ksc->k", C, view.G0, C) - 2 * jnp.einsum(
             "krc,kcr->k", C, view.b0)
         return out, quad @ view.member
