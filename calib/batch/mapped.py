@@ -2,8 +2,8 @@
 between members are stacked on a leading axis, the others passed once, and the program maps
 the members itself.
 
-    mapped = Mapped(fit_program, static, lockstep=1)
-    outs, compile_s, run_s = mapped.run([(u0, data, token), ...], capacity=8)
+    mapped = Mapped(fit_program, static, lockstep=1, per_member=2)
+    outs, compile_s, run_s = mapped.run([(u0, norms, data, token), ...], capacity=8)
     # outs: per member, fn(static, *its args)'s outputs (numpy)
 
 Inside the program the members go `lockstep` at a time through `jax.vmap`, the groups one
@@ -16,8 +16,8 @@ masked (computed, their state kept), so lockstep > 1 costs a group its slowest m
 Each member's outputs are its own: nothing in the program reduces over members, so a member
 that fails (a non-finite residual, a singular step) leaves the others' results as they are.
 
-Which leaves differ is found by comparing the members' leaves (the first argument is always
-taken per member) and is remembered per program (function, static value, argument tree and
+Which leaves differ is found by comparing the members' leaves (the first `per_member`
+arguments are always taken per member) and is remembered per program (function, static value, argument tree and
 shapes): the set only grows, so a later batch whose members happen to agree on a leaf runs
 the program an earlier batch compiled, and a second batch of the same size compiles nothing.
 """
@@ -88,10 +88,11 @@ class Mapped:
     """`fn(static, *args)` (a module-level function; `static` hashable with an exact repr, as
     calib.solve.programs wants it) over members, `lockstep` of them at a time."""
 
-    def __init__(self, fn, static, lockstep: int = 1):
+    def __init__(self, fn, static, lockstep: int = 1, per_member: int = 1):
         if isinstance(lockstep, bool) or not isinstance(lockstep, int) or lockstep < 1:
             raise ValueError(f"lockstep = {lockstep!r}: must be an integer >= 1")
         self.fn, self.static, self.lockstep = fn, static, lockstep
+        self.per_member = per_member    # leading arguments always taken per member
 
     def _stacked(self, members: list, capacity: int) -> tuple:
         """(spec, the args with the varying leaves stacked over `capacity` (padded with the
@@ -105,7 +106,8 @@ class Mapped:
         columns = list(zip(*(leaves for leaves, _ in flat)))
         shapes = tuple((np.shape(c[0]), _dtype(c[0]).name) for c in columns)
         key = (self.fn.__module__, self.fn.__qualname__, self.static, tree, shapes)
-        varying = set(_VARYING.get(key, ())) | {0}
+        own = len(jax.tree_util.tree_leaves(members[0][:self.per_member]))
+        varying = set(_VARYING.get(key, ())) | set(range(own))
         varying |= {j for j, c in enumerate(columns) if not all(_same(c[0], x) for x in c[1:])}
         _VARYING[key] = frozenset(varying)
         width = min(self.lockstep, capacity)

@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..solve.least_squares import (fit_program, polished, program_static, solution_of,
-                                   start_u)
+                                   start_scale, start_u)
 from .mapped import Mapped
 
 
@@ -28,14 +28,18 @@ def _signature(data) -> tuple:
     return tree, tuple(np.shape(x) for x in leaves)
 
 
-def _rows(problems, starts, solver, max_steps, rtol, atol) -> dict:
-    """{(static, data signature): [(member, args)]}: the members that share a program."""
+def _rows(problems, starts, solver, max_steps, rtol, atol, scaled=True) -> dict:
+    """{(static, data signature): [(member, args, its start's Σr²)]}: the members that share
+    a program (scaled=False: the start's column norms and cost are not computed, e.g. to
+    compile ahead, when only the shapes count)."""
     token = jnp.asarray(0, jnp.int32)
     groups: dict = {}
     for k, (problem, start) in enumerate(zip(problems, starts)):
         static = program_static(problem, solver, max_steps, rtol, atol)
-        args = (start_u(problem, solver, max_steps, start), problem.data, token)
-        groups.setdefault((static, _signature(problem.data)), []).append((k, args))
+        u0 = start_u(problem, solver, max_steps, start)
+        norms, start_cost = start_scale(problem, u0) if scaled else (jnp.ones_like(u0), 0.0)
+        groups.setdefault((static, _signature(problem.data)), []).append(
+            (k, (u0, norms, problem.data, token), start_cost))
     return groups
 
 
@@ -44,14 +48,14 @@ def solve_many(problems: list, starts: list, solver: str = "lm", max_steps: int 
                capacity: int | None = None, polish: bool = True) -> list:
     """Per member (problems[k] from physical starts[k]), its Solution; `lockstep` members at
     a time in the program, built for `capacity` members (default: as many as share it; more
-run `capacity` at a time)."""
+    run `capacity` at a time)."""
     out = [None] * len(problems)
     for (static, _), rows in _rows(problems, starts, solver, max_steps, rtol, atol).items():
-        mapped = Mapped(fit_program, static, lockstep)
-        outs, compile_s, run_s = mapped.run([args for _, args in rows], capacity)
-        for (k, _), o in zip(rows, outs):
+        mapped = Mapped(fit_program, static, lockstep, per_member=2)   # u0, norms
+        outs, compile_s, run_s = mapped.run([args for _, args, _ in rows], capacity)
+        for (k, _, start_cost), o in zip(rows, outs):
             first = solution_of(problems[k], solver, o, compile_s / len(rows),
-                                run_s / len(rows))
+                                run_s / len(rows), start_cost)
             out[k] = polished(first, max_steps, rtol) if polish else first
     return out
 
@@ -61,6 +65,7 @@ def solve_ahead(problems: list, solver: str = "lm", max_steps: int = 200, rtol: 
     """Start compiling the program `solve_many` will run for these problems (from their
     scene's values; only shapes are read) on a background thread."""
     starts = [p.params.start_values() for p in problems]
-    for (static, _), rows in _rows(problems, starts, solver, max_steps, rtol, atol).items():
-        Mapped(fit_program, static, lockstep).ahead([args for _, args in rows],
+    for (static, _), rows in _rows(problems, starts, solver, max_steps, rtol, atol,
+                                   scaled=False).items():
+        Mapped(fit_program, static, lockstep, per_member=2).ahead([args for _, args, _ in rows],
                                                     capacity or len(rows))

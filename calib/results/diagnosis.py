@@ -187,7 +187,8 @@ def diagnose(result, rtol: float = 1e-6, images=None, profile: bool = True) -> "
     its cost profile (calib.solve.start.profiles)."""
     problem = result.problem
     labels = problem.params.labels()
-    r, J = linearize(problem, result.values)
+    r, J = result.linearized if result.linearized is not None else \
+        linearize(problem, result.values)
     s, identified, combos, dead = identifiability(J, labels, rtol)
     n_obs, p = problem.n_values, len(result.values)
     dof = max(n_obs - p, 1)

@@ -144,7 +144,8 @@ def jacobian(problem, values) -> np.ndarray:
 class Solution:
     """values (n,) physical fitted values, in `problem.params` order; state: the fitted State;
     history: the cost at every residual evaluation (when progress was asked for); stages: what
-    each solver did (one, or LM then BFGS: see `solve`)."""
+    each solver did (one, or LM then BFGS: see `solve`); linearized: the residual and its
+    Jacobian at `values` where the solve took them (the diagnosis needs them too)."""
 
     problem: object
     values: np.ndarray
@@ -159,6 +160,7 @@ class Solution:
     solver: str
     history: list = field(default_factory=list)
     stages: list = field(default_factory=list)
+    linearized: tuple | None = None   # (r (rows,), J (rows, n)) at `values`, where known
 
 
 RESULT_NAMES = ("successful", "max_steps_reached", "nonlinear_divergence", "singular",
@@ -179,11 +181,13 @@ def _report(token, cost) -> None:
         sink(float(cost))
 
 
-def fit_program(static: tuple, u0: jax.Array, data, token: jax.Array) -> tuple:
-    """The whole solve as one program: Marquardt's column scaling at u0, the optimistix
-    solve on x = u / scale, and the costs. Returns (u, result code (index into
-    RESULT_NAMES; len = failed), steps, Σr² at the end, Σr² at the start, `one_value_gain`
-    at the end)."""
+def fit_program(static: tuple, u0: jax.Array, norms: jax.Array, data, token: jax.Array) -> tuple:
+    """The solve as one program: Marquardt's column scaling at u0 (from `norms` (n,), the
+    column norms of ∂rows/∂values there: `start_scale`), then the optimistix solve on
+    x = u / scale. Returns (u, result code (index into RESULT_NAMES; len = failed), steps).
+    The Jacobians at the start and at the end are taken by `linearize`'s program, which the
+    diagnosis runs anyway: in here they would make the program that compiles longest longer
+    (by some 40%)."""
     cfg, solver, max_steps, rtol, atol, progress = static
     params = Params(data[1], cfg.spec.groups)
     # the rows' classes (from data only) once, not at every linearization inside the loop
@@ -196,8 +200,7 @@ def fit_program(static: tuple, u0: jax.Array, data, token: jax.Array) -> tuple:
     # and a color alike
     # (the values are elementwise in u: ∂rows/∂u = ∂rows/∂values · diag(∂values/∂u))
     dv_du = jax.jvp(params.values, (u0,), (jnp.ones_like(u0),))[1]
-    norms = jnp.linalg.norm(jacobian_rows(cfg, params.values(u0), data, structure) * dv_du,
-                            axis=0)
+    norms = norms * jnp.abs(dv_du)
     live = norms > 1e-12 * jnp.maximum(norms.max(), 1e-300)
     scale = jnp.where(live, 1.0 / jnp.where(live, norms, 1.0), 1.0).astype(u0.dtype)
 
@@ -214,13 +217,17 @@ def fit_program(static: tuple, u0: jax.Array, data, token: jax.Array) -> tuple:
                                       jnp.asarray(P))
     sol = optx.least_squares(fn, method(solver, rtol, atol, descent), u0 / scale,
                              max_steps=max_steps, throw=False)
-    u = sol.value * scale
     found = jnp.stack([sol.result == getattr(optx.RESULTS, n) for n in RESULT_NAMES])
     code = jnp.where(found.any(), jnp.argmax(found), len(RESULT_NAMES))
-    values = params.values(u)
-    r, J = linearized_rows(cfg, values, data, structure)
-    gain = one_value_gain(values, r, J, params.bounds())
-    return u, code, sol.stats["num_steps"], jnp.sum(r * r), jnp.sum(rows_u(u0) ** 2), gain
+    return sol.value * scale, code, sol.stats["num_steps"]
+
+
+def start_scale(problem, u0) -> tuple[jax.Array, float]:
+    """(the column norms (n,) of ∂rows/∂values at the start u0, as `fit_program` takes them;
+    Σr² there, the reduced residual's constant left out)."""
+    values = problem.params.values(np.asarray(u0, np.float64))
+    r, J = linearize(problem, values)
+    return jnp.asarray(np.linalg.norm(J, axis=0), problem.dtype), float(r @ r)
 
 
 MAX_STEPS = ("max_steps_reached", "nonlinear_max_steps_reached")
@@ -326,7 +333,7 @@ def compile_ahead(problem, solver: str = "lm", max_steps: int = 200, rtol: float
         return
     u0 = jnp.zeros(problem.params.size, problem.dtype)
     ahead(fit_program, program_static(problem, solver, max_steps, rtol, atol, progress), u0,
-          problem.data, jnp.asarray(0, jnp.int32), persist=progress is None)
+          u0, problem.data, jnp.asarray(0, jnp.int32), persist=progress is None)
 
 
 def start_u(problem, solver: str, max_steps: int, start=None) -> jax.Array:
@@ -357,34 +364,37 @@ def _solve(problem, solver, max_steps, rtol, atol, start, progress) -> Solution:
     tok = jnp.asarray(token, jnp.int32)
     try:
         t0 = time.perf_counter()
-        program = compiled(fit_program, static, u0, data, tok, persist=progress is None)
+        norms, start_cost = start_scale(problem, u0)
+        program = compiled(fit_program, static, u0, norms, data, tok, persist=progress is None)
         t1 = time.perf_counter()
-        out = jax.block_until_ready(program(u0, data, tok))
+        out = jax.block_until_ready(program(u0, norms, data, tok))
         t2 = time.perf_counter()
     finally:
         _SINKS.pop(token, None)
-    return solution_of(problem, solver, out, t1 - t0, t2 - t1, history)
+    return solution_of(problem, solver, out, t1 - t0, t2 - t1, start_cost, history)
 
 
-def solution_of(problem, solver: str, out, compile_s: float, run_s: float,
+def solution_of(problem, solver: str, out, compile_s: float, run_s: float, start_cost: float,
                 history=()) -> Solution:
-    """The Solution of `fit_program`'s outputs `out` (u, code, steps, cost, start cost, the
-    largest one-value gain at the end) for `problem`: a "successful" end from which one value
-    alone would still lower the cost (calib.solve.stationary) is NOT_STATIONARY (no
-    success)."""
-    u, code, steps, cost, start_cost, gain = out
+    """The Solution of `fit_program`'s outputs `out` (u, code, steps) for `problem` from a
+    start of Σr² `start_cost` (`start_scale`'s), linearized at its end (kept for the
+    diagnosis): a "successful" end from which one value alone would still lower the cost
+    (calib.solve.stationary) is NOT_STATIONARY (no success)."""
+    u, code, steps = out
     params = problem.params
     values = params.values(np.asarray(u, np.float64))
+    r, J = linearize(problem, values)
+    cost = float(r @ r)
     code = int(code)
     status = RESULT_NAMES[code] if code < len(RESULT_NAMES) else "failed"
-    if code == 0 and not stationary(float(gain), float(cost) + problem.const,
-                                     problem.n_values):
+    if code == 0 and not stationary(one_value_gain(values, r, J, params.bounds()),
+                                     cost + problem.const, problem.n_values):
         status = NOT_STATIONARY
     return Solution(problem, values, state_of(params, values, problem.dtype), status,
                     status == "successful",
-                    int(steps), compile_s, run_s, float(cost) + problem.const,
-                    float(start_cost) + problem.const, solver, list(history),
-                    [f"{solver}: {status} after {int(steps)} steps"])
+                    int(steps), compile_s, run_s, cost + problem.const,
+                    start_cost + problem.const, solver, list(history),
+                    [f"{solver}: {status} after {int(steps)} steps"], (r, J))
 
 
 def _state(groups: tuple, base: State, values: jax.Array) -> State:
