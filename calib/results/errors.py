@@ -75,13 +75,12 @@ def highlight(target: np.ndarray, on: np.ndarray, fraction: float = HIGHLIGHT) -
     one pixel when any is on. Ties at the threshold are all kept."""
     if not on.any():
         return on
-    lum = np.asarray(srgb_to_linear(np.asarray(target, np.float64)[on])) \
+    # (decoded over the whole image: one compiled program per image size, not per mask)
+    lum = np.asarray(srgb_to_linear(np.asarray(target, np.float64))) \
         @ np.array([0.2126, 0.7152, 0.0722])
     k = max(1, int(round(fraction * on.sum())))
-    threshold = np.sort(lum)[-k]
-    out = np.zeros_like(on)
-    out[on] = lum >= threshold
-    return out
+    threshold = np.sort(lum[on])[-k]
+    return on & (lum >= threshold)
 
 
 def _ssim(pred: np.ndarray, target: np.ndarray, counted: np.ndarray) -> float:

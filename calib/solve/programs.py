@@ -93,7 +93,10 @@ def _key(fn, static, tree, leaves) -> tuple:
 
 def _build(fn, static, tree, leaves, key, persist: bool):
     """Trace, lower and compile fn(static, *args) for `leaves` (arrays or their shapes)."""
-    flat = lambda *xs: fn(static, *jax.tree_util.tree_unflatten(tree, xs))
+    def flat(*xs):
+        return fn(static, *jax.tree_util.tree_unflatten(tree, xs))
+
+    flat.__name__ = flat.__qualname__ = fn.__name__   # compile logs and profiles name it
     kept = folder() if persist else None
     if kept is None:
         program = jax.jit(flat)
