@@ -5,7 +5,8 @@ Cov(v̂) >= σ² (JᵀJ)⁻¹, J the residual's Jacobian at the truth (the per-t
 the full residual's JᵀJ, so the reduced J serves). Each trial draws a truth near the case's
 nominal values (colors ± 0.03, shininess × e^±0.1, so that 8-bit rounding errors differ from
 trial to trial), renders it in float64 with the model, corrupts it, and fits from the nominal
-values with one compiled solve (`Problem.with_targets`). Noise kinds:
+values; every trial and noise level is one member of one batch (calib.batch.solve_many: one
+compiled program over the targets, `Problem.with_targets`). Noise kinds:
 
 - clean        the float64 render itself (error: the solver's tolerance);
 - 8-bit        round(255·c)/255 only: deterministic, bound with σ² = (1/255)²/12;
@@ -42,7 +43,8 @@ import numpy as np
 from robustness import HIGHLIGHT, make_problem
 
 import model  # noqa: F401
-from calib import diagnose, solve
+from calib import diagnose
+from calib.batch.solve import solve_many
 from calib.results import fitted_images
 from calib.solve import jacobian
 
@@ -97,6 +99,7 @@ def study(name: str, trials: int, seed: int = 0) -> dict:
     crb_var = np.zeros((len(lv), trials, len(labels)))
     se = np.zeros_like(err)
     fails = np.zeros(len(lv), int)
+    members = []                      # (trial, level, truth, its Problem): one batch
     for t in range(trials):
         truth = perturbed(nominal, labels, bounds, rng)
         clean = render_truth(truth)
@@ -107,12 +110,15 @@ def study(name: str, trials: int, seed: int = 0) -> dict:
             y = clean + sigma * noise
             if "8-bit" in lv[k][0]:
                 y = np.rint(np.clip(y, 0, 1) * 255) / 255
-            r = solve(problem.with_targets([y]), start=nominal)
-            fails[k] += r.status != "successful"
-            err[k, t] = r.values - truth
+            members.append((t, k, truth, problem.with_targets([y])))
             crb_var[k, t] = var * inv_diag
-            se[k, t] = diagnose(r, profile=False).stderr  # the local (Cramér–Rao-like) s.e.
-        print(f"  {name} trial {t + 1}/{trials} ({time.perf_counter() - t0:.0f} s)", flush=True)
+    print(f"  {name}: {len(members)} fits in one batch ({time.perf_counter() - t0:.0f} s)",
+          flush=True)
+    fits = solve_many([m[3] for m in members], [nominal] * len(members))
+    for (t, k, truth, _), r in zip(members, fits):
+        fails[k] += r.status != "successful"
+        err[k, t] = r.values - truth
+        se[k, t] = diagnose(r, profile=False).stderr  # the local (Cramér–Rao-like) s.e.
     rmse = np.sqrt(np.mean(err ** 2, axis=1))
     crb = np.sqrt(np.mean(crb_var, axis=1))
     rows = []

@@ -2,8 +2,9 @@
 
 For each case a truth scene is rendered by the model in float64 and rounded to 8 bits (the
 target a user saves); the fit starts from `n` random points inside `Params.bounds()` (colors
-uniform in [0, 1], shininess uniform in [0, 128]) with no initialization scan, and every start
-reuses one compiled solve (`solve(problem, start=values)`, the same Problem). A run reaches
+uniform in [0, 1], shininess uniform in [0, 128]) with no initialization scan, and all starts
+are solved as one batch (calib.batch.solve_many: one compiled program over the members, the
+same Problem from every start). A run reaches
 "the" optimum when
 
     cost <= best · (1 + COST_RTOL)   and   |v − v_best| <= VALUE_TOL · max(1, |v_best|)  (all v)
@@ -40,8 +41,10 @@ import numpy as np
 import tomli_w
 
 import model  # noqa: F401  (float64)
-from calib import DEFAULT_FREE, Params, make_state, setup, solve
-from calib.solve import least_squares, programs
+from calib import DEFAULT_FREE, Params, make_state, setup
+from calib.batch import mapped
+from calib.batch.solve import solve_many
+from calib.solve import programs
 from examples.scenes import at_defaults, doc
 from model import loads_scene, render, to_uint8
 
@@ -83,23 +86,17 @@ def random_starts(problem, n: int, seed: int = 0) -> np.ndarray:
 
 
 def run_starts(problem, starts: np.ndarray) -> dict:
-    """Fit from every row of `starts`; values (n, p), costs, status, steps, seconds, and
-    how many solves compiled (one at most: every start reuses the compiled solve)."""
-    out = {"values": [], "cost": [], "status": [], "steps": [], "seconds": [], "compile_s": 0.0}
-    cached = programs.count(least_squares.fit_program)      # compiled solves so far
-    for s in starts:
-        t0 = time.perf_counter()
-        r = solve(problem, start=s)
-        out["seconds"].append(time.perf_counter() - t0)
-        out["compile_s"] += r.compile_s
-        out["values"].append(r.values)
-        out["cost"].append(r.cost)
-        out["status"].append(r.status)
-        out["steps"].append(r.steps)
-    out["compiles"] = programs.count(least_squares.fit_program) - cached
-    out["values"] = np.array(out["values"])
-    out["cost"] = np.array(out["cost"])
-    return out
+    """Fit from every row of `starts`, all in one batch; values (n, p), costs, status, steps,
+    seconds (each run's share of the batch's) and how many programs the batch compiled (one
+    at most)."""
+    cached = programs.count(mapped._program)      # batch programs compiled so far
+    runs = solve_many([problem] * len(starts), list(starts))
+    return {"values": np.array([r.values for r in runs]),
+            "cost": np.array([r.cost for r in runs]),
+            "status": [r.status for r in runs], "steps": [r.steps for r in runs],
+            "seconds": [r.compile_s + r.run_s for r in runs],
+            "compile_s": sum(r.compile_s for r in runs),
+            "compiles": programs.count(mapped._program) - cached}
 
 
 def same_optimum(values: np.ndarray, costs: np.ndarray, cost_rtol: float = COST_RTOL,
