@@ -49,6 +49,16 @@ def test_every_numeric_field_has_a_path_and_nothing_else_does():
     ("lights[*].diffuse", "lights[].diffuse", False),
     ("*", "rig.diffuse", False),
     ("rig.*", "rig.diffuse", True),
+    ("materials.wood.{ambient,diffuse}", "materials.wood.ambient", True),
+    ("materials.wood.{ambient,diffuse}", "materials.wood.diffuse", True),
+    ("materials.wood.{ambient,diffuse}", "materials.wood.specular", False),
+    ("materials.wood.{ambient,diffuse}", "materials.wood.back.ambient", False),
+    ("materials.{st*,w*}.diffuse", "materials.wood.diffuse", True),
+    ("materials.{st*,w*}.diffuse", "materials.masonry.diffuse", False),
+    ("lights[{5,7}].diffuse", "lights[7].diffuse", True),
+    ("lights[{5,7}].diffuse", "lights[6].diffuse", False),
+    ("materials.(*).{ambient,diffuse}", "materials.steel.diffuse", True),
+    ("materials.(*).{ambient,diffuse}", "materials.steel.shininess", False),
 ])
 def test_pattern_semantics(pattern, path, hit):
     assert Pattern(pattern).matches(path) == hit
@@ -76,3 +86,23 @@ def test_a_free_cutoff_of_180_is_refused():
          "objects": [{"mesh": "box", "material": "m"}]}
     with pytest.raises(ParamError, match="180 means no spot"):
         select(make_state(scene(d)), ["lights[0].spot_cutoff"])
+
+
+@pytest.mark.parametrize("pattern", [
+    "materials.st{eel,one}.diffuse",            # braces list whole names only
+    "materials.{wood.ambient,steel}.diffuse",   # no separator inside braces
+    "materials.wood.{ambient,}",                # no empty alternative
+    "materials.wood.{a,{b,c}}",                 # no nesting
+    "materials.wood.diffuse,ambient",           # a comma outside braces
+    "materials.().diffuse", "materials.(wood.diffuse)", "materials.wood.{ambient,diffuse"])
+def test_bad_alternatives_and_parentheses_are_one_line_errors(pattern):
+    with pytest.raises(PathError, match="is not a name, index or glob") as e:
+        Pattern(pattern)
+    assert "\n" not in str(e.value) and repr(pattern) in str(e.value)
+
+
+def test_a_parenthesised_segment_keys_the_matches_by_its_name():
+    p = Pattern("materials.(*).{ambient,diffuse}")
+    assert p.key("materials.wood.ambient") == p.key("materials.wood.diffuse") == ("wood",)
+    assert p.key("materials.steel.diffuse") == ("steel",)
+    assert Pattern("materials.*.diffuse").key("materials.wood.diffuse") == ()

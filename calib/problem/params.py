@@ -310,16 +310,11 @@ def select(state: State, free: list[str], tie: list[str] = (),
     a tie that reaches them sets them too (one exposure for every view)."""
     tied = {}
     for pattern in tie:
-        group = tuple(match(state, pattern))
-        fields = {(p.kind, p.name) for p in group}
-        if len({p.name for p in group}) > 1 or len({p.field for p in group}) > 1:
-            raise ParamError(f"--tie {pattern!r} matches different kinds of value "
-                             f"{sorted(f'{k}.{n}' for k, n in fields)}; a tie shares one value "
-                             "of one kind")
-        for p in group:
-            if p in tied:
-                raise ParamError(f"{p} is tied by two --tie patterns")
-            tied[p] = group
+        for group in _ties(state, pattern):
+            for p in group:
+                if p in tied:
+                    raise ParamError(f"{p} is tied by two --tie patterns")
+                tied[p] = group
     chosen = list(dict.fromkeys(p for pattern in free for p in match(state, pattern)
                                 if view_of(p) not in held))
     chosen += [p for group in dict.fromkeys(tied.values()) for p in group if p not in chosen]
@@ -335,6 +330,28 @@ def select(state: State, free: list[str], tie: list[str] = (),
     if not groups:
         raise ParamError("no free parameters: give --free PATTERN (e.g. 'materials.*.diffuse')")
     return Params(state, tuple(groups))
+
+
+def _ties(state: State, pattern: str) -> list[tuple[ParamPath, ...]]:
+    """The groups of one tie pattern: all its matches, or, with a parenthesised segment, one
+    group per name or index there (calib.problem.paths.Pattern.key). A group holds values of
+    one field, or colors of one kind of owner (`materials.wood.{ambient,diffuse}`: one
+    albedo); anything else is refused."""
+    pat = Pattern(pattern)
+    groups: dict[tuple, list[ParamPath]] = {}
+    for p in match(state, pattern):
+        groups.setdefault(pat.key(p), []).append(p)
+    for group in groups.values():
+        kinds = {(p.kind, p.name) for p in group}
+        same = len({p.field for p in group}) == 1
+        colors = (len({p.kind for p in group}) == 1 and all(p.field.is_color for p in group)
+                  and len({(p.field.fitted, p.field.bound) for p in group}) == 1)
+        if not (same or colors):
+            raise ParamError(f"--tie {pattern!r} matches different kinds of value "
+                             f"{sorted(f'{k}.{n}' for k, n in kinds)}; a tie shares one value "
+                             "of one field, or one color of one kind of owner (materials."
+                             "wood.{ambient,diffuse})")
+    return [tuple(g) for g in groups.values()]
 
 
 def _check_free(p: ParamPath, state: State) -> None:

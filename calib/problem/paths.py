@@ -15,8 +15,12 @@ the view a value of its own, starting from the one it shows.
 A pattern is a path in which `*` stands for one or more characters of one name or index,
 never a '.', '[' or ']' (`materials.*.diffuse`,
 `lights[*].specular`, `materials.st*.shininess`); a run of stars is one star, so `**` means
-the same as `*`. Matching is segment by segment, without backtracking, in time linear in the
-pattern's length.
+the same as `*`. A whole name or index may be a list of alternatives in braces, each a name
+or a star pattern: `materials.wood.{ambient,diffuse}`, `lights[{5,7}].diffuse`. A name or
+index in parentheses, `materials.(*).{ambient,diffuse}`, matches as it would without them;
+in a tie it splits the matches by the name it takes (calib.problem.params.select: one shared
+value per material). Matching is segment by segment, without backtracking, in time linear in
+the pattern's length.
 
     p = ParamPath.parse("materials.steel.back.shininess")
     str(p) -> "materials.steel.back.shininess";  p.field -> model.fields Field
@@ -168,26 +172,54 @@ def _glob(pattern: str, name: str) -> bool:
     return len(name) - len(tail) >= at + 1 and name.endswith(tail)
 
 
+_SPECIAL = set("{},()")
+
+
+def _alternatives(text: str, seg: str) -> tuple[tuple[str, ...], bool]:
+    """One name or index segment `seg` of pattern `text`: (its globs, captured), a segment
+    `(PAT)` captured, `{a,b,...}` one glob per alternative; PathError for any other use of
+    braces, commas or parentheses."""
+    captured = seg.startswith("(") and seg.endswith(")") and len(seg) > 2
+    inner = seg[1:-1] if captured else seg
+    listed = inner.startswith("{") and inner.endswith("}")
+    alts = tuple(inner[1:-1].split(",")) if listed else (inner,)
+    if any(a == "" or _SPECIAL & set(a) for a in alts):
+        raise PathError(f"parameter pattern {text!r}: {seg!r} is not a name, index or glob; "
+                        "braces list whole names or indices ('materials.wood.{ambient,"
+                        "diffuse}', no '.', '[', ']' or nesting inside), parentheses wrap one "
+                        "('materials.(*).diffuse')")
+    return alts, captured
+
+
 class Pattern:
-    """A parameter pattern (`*` = one or more characters of one name or index)."""
+    """A parameter pattern (`*` = one or more characters of one name or index; `{a,b}` = one
+    of the listed names or indices; `(...)`: a name or index a tie is split by)."""
 
     def __init__(self, text: str) -> None:
         if not isinstance(text, str) or not text:
             raise PathError(f"empty parameter pattern; forms: {', '.join(FORMS)}")
         self.text = text
         self._segments = segments(re.sub(r"\*+", "*", text))
+        self._alts = [None if s in ".[]" else _alternatives(text, s) for s in self._segments]
+        self.captures = tuple(i for i, a in enumerate(self._alts) if a is not None and a[1])
 
     def matches(self, path: ParamPath | str) -> bool:
         parts = segments(str(path))
         if len(parts) != len(self._segments):
             return False
-        for p, s in zip(self._segments, parts):
-            if p in ".[]" or s in ".[]":
+        for p, alts, s in zip(self._segments, self._alts, parts):
+            if alts is None or s in ".[]":
                 if p != s:
                     return False
-            elif not _glob(p, s):
+            elif not any(_glob(a, s) for a in alts[0]):
                 return False
         return True
+
+    def key(self, path: ParamPath | str) -> tuple[str, ...]:
+        """The names or indices `path` (a match) has at the parenthesised segments: the tie
+        it belongs to (() without parentheses)."""
+        parts = segments(str(path))
+        return tuple(parts[i] for i in self.captures)
 
     def __repr__(self) -> str:
         return f"Pattern({self.text!r})"

@@ -18,7 +18,8 @@ def number(x: float) -> str:
 
 def tied_name(paths: list) -> str:
     """One line's name for a group of tied paths: the path with the indices or names that
-    differ as `*`, and how many it ties (`views[*].exposure (6 tied)`)."""
+    differ as `*`, fields that differ listed in braces, and how many it ties
+    (`views[*].exposure (6 tied)`, `materials.wood.{ambient,diffuse} (2 tied)`)."""
     from ..problem.paths import ParamPath
 
     if len(paths) == 1:
@@ -26,7 +27,11 @@ def tied_name(paths: list) -> str:
     ps = [ParamPath.parse(p) for p in paths]
     first = ps[0]
     owner = first.owner if len({p.owner for p in ps}) == 1 else "*"
-    return f"{ParamPath(first.kind, owner, first.name, first.back)} ({len(ps)} tied)"
+    names = list(dict.fromkeys(p.name for p in ps))
+    text = str(ParamPath(first.kind, owner, first.name, first.back))
+    if len(names) > 1:
+        text = text[:-len(first.name)] + "{" + ",".join(names) + "}"
+    return f"{text} ({len(ps)} tied)"
 
 
 def parameter_lines(rep: dict) -> str:
