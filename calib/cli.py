@@ -262,7 +262,8 @@ def parser() -> argparse.ArgumentParser:
                    help="parameter path pattern to fit, repeatable (default: every "
                         "material's ambient, diffuse, specular and shininess)")
     f.add_argument("--tie", action="append", default=[], metavar="PATTERN",
-                   help="the matches share one fitted value, repeatable")
+                   help="the matches share one fitted value, repeatable; "
+                        "'materials.(*).{ambient,diffuse}': one per material")
     f.add_argument("--nuisance", action="append", default=[], metavar="PATTERN",
                    help="a held-out view's own value (views[N].exposure, "
                         "views[N].lights[K].FIELD; views[*] = every held-out view) fitted "

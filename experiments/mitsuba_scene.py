@@ -148,25 +148,27 @@ def build_scene(mi, parts: list[dict], bsdfs: dict, emitter: dict):
     return mi.load_dict(d)
 
 
-def build_scenes(mi, parts: list[dict], footprint_m: float = 0.0, alone: bool = False) -> dict:
-    """The Mitsuba scenes of one folder over the same meshes: `lights`, five scenes with one
-    point emitter each (placed per view by `place_lights`), and `env`, one with only the
-    constant environment, so that none is rendered with the noise of choosing among
-    emitters; with `alone`, also one environment scene per part (`alone`), in which nothing
-    else occludes the environment. BSDFs are made once per material, textures prefiltered
-    for pixels of `footprint_m` meters."""
+def build_scenes(mi, parts: list[dict], footprint_m: float = 0.0, alone: bool = False,
+                 n_lights: int = 5) -> dict:
+    """The Mitsuba scenes of one folder over the same meshes: `lights`, `n_lights` (the
+    rig's five) scenes with one point emitter each (placed per view by `place_lights`), and
+    `env`, one with only the constant environment, so that none is rendered with the noise
+    of choosing among emitters; with `alone`, also one environment scene per part (`alone`),
+    in which nothing else occludes the environment. BSDFs are made once per material,
+    textures prefiltered for pixels of `footprint_m` meters."""
     bsdfs = {name: bsdf(mi, name, footprint_m)
              for name in dict.fromkeys(p["material"] for p in parts)}
     point = {"type": "point", "position": [0.0, 0.0, 0.0],
              "intensity": {"type": "rgb", "value": [0.0] * 3}}
     env = {"type": "constant", "radiance": {"type": "rgb", "value": [0.0] * 3}}
-    return dict(lights=[build_scene(mi, parts, bsdfs, point) for _ in range(5)],
+    return dict(lights=[build_scene(mi, parts, bsdfs, point) for _ in range(n_lights)],
                 env=build_scene(mi, parts, bsdfs, env),
                 alone=[build_scene(mi, [p], bsdfs, env) for p in parts] if alone else [])
 
 
 def place_lights(mi, scenes: dict, lights: list[dict], ambient: np.ndarray) -> None:
-    """Move light scene k's point emitter to rig light k; set the environment radiance."""
+    """Move light scene k's point emitter to light k (the rig's, or any lights of that form,
+    one per light scene); set the environment radiance."""
     for scene, light in zip(scenes["lights"], lights):
         params = mi.traverse(scene)
         params["light.position"] = mi.ScalarPoint3f(*map(float, light["position"]))

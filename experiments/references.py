@@ -134,19 +134,24 @@ def _toml(value) -> str:
     return repr(float(value)) if isinstance(value, float) else str(value)
 
 
-def scene_toml(name: str, size: int, exposure: float) -> str:
+RIG_LIGHTING = ["[light_model]", 'preset = "thesis"', "", "[rig]", 'preset = "thesis"', ""]
+"""The scene file's lights: the thesis' light model and rig."""
+
+
+def scene_toml(name: str, size: int, exposure: float, lighting: list[str] = RIG_LIGHTING,
+               by: str = "experiments/references.py", index: str = "references.json") -> str:
     """The GL side of folder `name` in the scene format (docs/scene.md), with the new view
-    keys encoding, exposure and holdout."""
+    keys encoding, exposure and holdout; `lighting`: the scene file's lines that light it
+    (default the thesis rig), `by` and `index` the script and record its header names."""
     f, views = FOLDERS[name], views_of(name)
     lines = [f"# Mitsuba 3 reference targets for the GL scene below: folder {name!r}, written "
-             "by experiments/references.py", "# (regenerate, do not edit). Targets are linear "
+             f"by {by}", "# (regenerate, do not edit). Targets are linear "
              "radiance / storage scale; each view's exposure = storage scale x camera",
              "# exposure (at most 1% of the counted display values at 255); see "
-             "references.json.", "",
+             f"{index}.", "",
              "[viewport]", f"width = {size}", f"height = {size}", "", "[camera]",
              'projection = "perspective"', "fovy = 30.0", f"near = {f['near']!r}",
-             f"far = {f['far']!r}", "", "[light_model]", 'preset = "thesis"', "", "[rig]",
-             'preset = "thesis"', "", "[render]", 'shade_model = "smooth"',
+             f"far = {f['far']!r}", "", *lighting, "[render]", 'shade_model = "smooth"',
              "background = [0.0, 0.0, 0.0]", ""]
     for gl_name in f["materials"]:
         lines += [f"[materials.{gl_name}]", f"preset = {_toml(GL_PRESET.get(gl_name, gl_name))}",
@@ -184,14 +189,17 @@ ENV_OCCLUSION = 1 / 255   # environment hidden by other objects changes the pixe
 # more than this: OpenGL's ambient is never occluded
 
 
-def render_view(mi, scenes: dict, view: dict, size: int, spp: int, seed: int) -> dict:
+def render_view(mi, scenes: dict, view: dict, size: int, spp: int, seed: int,
+                lighting=None) -> dict:
     """Render one view: linear radiance rgb (H, W, 3), coverage alpha (H, W), first hits, the
-    shadow test under its rig lights and (trio) the environment-occlusion test (H, W) bool:
+    shadow test under its lights and (trio) the environment-occlusion test (H, W) bool:
     the environment that other objects hide (the pixel's object rendered alone with the same
     samples, at spp / 4, minus the full scene) would raise the pixel's sRGB by more than
-    ENV_OCCLUSION in some channel; returns them with the lights and the seconds."""
+    ENV_OCCLUSION in some channel; returns them with the lights and the seconds. The lights
+    are the thesis rig's for the view's camera (mitsuba_scene.rig_lights), or `lighting`:
+    (lights, environment radiance) in that form, one light per scene of scenes["lights"]."""
     t0 = time.perf_counter()
-    lights, ambient = ms.rig_lights(view["eye"], view["center"])
+    lights, ambient = lighting or ms.rig_lights(view["eye"], view["center"])
     ms.place_lights(mi, scenes, lights, ambient)
     rgb, alpha, env, alone = ms.render_passes(mi, scenes, view, size, spp, seed)
     hits = ms.first_hits(mi, scenes["env"], view, size)
@@ -236,12 +244,13 @@ def footprint(name: str, size: int) -> float:
     return 2 * FOLDERS[name]["distance"] * np.tan(np.radians(30.0) / 2) / size
 
 
-def folder_scenes(mi, name: str, size: int) -> dict:
-    """The folder's Mitsuba scenes (mitsuba_scene.build_scenes; each trio object alone too,
-    for the environment-occlusion test), textures prefiltered, and its `parts`."""
+def folder_scenes(mi, name: str, size: int, n_lights: int = 5) -> dict:
+    """The folder's Mitsuba scenes (mitsuba_scene.build_scenes, `n_lights` point-light scenes:
+    the rig's five by default; each trio object alone too, for the environment-occlusion
+    test), textures prefiltered, and its `parts`."""
     parts = parts_of(name)
     scenes = ms.build_scenes(mi, parts, footprint(name, size),
-                             alone=FOLDERS[name]["kind"] == "trio")
+                             alone=FOLDERS[name]["kind"] == "trio", n_lights=n_lights)
     return dict(scenes, parts=parts)
 
 

@@ -71,3 +71,19 @@ def test_the_parameter_table_names_a_tie_across_fields_in_braces():
     assert tied_name(["materials.wood.ambient", "materials.wood.diffuse"]) == \
         "materials.wood.{ambient,diffuse} (2 tied)"
     assert tied_name(["views[0].exposure", "views[1].exposure"]) == "views[*].exposure (2 tied)"
+
+
+def test_calib_fit_ties_on_the_command_line_and_writes_both_keys(job):
+    """`calib fit --tie 'materials.(*).{ambient,diffuse}'` writes the one fitted color into
+    both keys of FITTED.toml; a malformed brace list is one line naming the pattern."""
+    import tomllib
+
+    out = job.dir / "fitted.toml"
+    scene = job.dir / "scene.toml"
+    code, _ = job("fit", scene, "--free", "materials.paint.{ambient,diffuse}", "--tie",
+                  "materials.(*).{ambient,diffuse}", "-o", out, "--max-steps", "20", ok=True)
+    assert code == 0
+    m = tomllib.loads(out.read_text())["materials"]["paint"]
+    assert m["ambient"][:3] == m["diffuse"][:3]
+    code, err = job("fit", scene, "--tie", "materials.paint.{ambient,diffuse", "-o", out)
+    assert "materials.paint.{ambient,diffuse" in err[0] and "not a name" in err[0]
