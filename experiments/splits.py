@@ -3,6 +3,7 @@
     python experiments/splits.py [--materials ...] [--modes display linear] [--render]
         [--size 128] [--spp 256] [--out docs/splits.json]
     python experiments/splits.py --tables [--out docs/splits.json]   # the docs' table
+    python experiments/splits.py --noise    # the references' noise floor (view 0 again)
 
 Under the thesis rig (five lights around the eye) N·L is high wherever the camera looks, so
 a material's ambient and diffuse trade: the preset library (experiments/preset_library.py)
@@ -186,6 +187,35 @@ def render_all(names, size: int, spp: int) -> None:
     INDEX.write_text(json.dumps(index, indent=1) + "\n")
 
 
+def noise(names, view: int = 0) -> dict:
+    """{folder: mean ΔE00 over view `view`'s counted pixels between its stored reference and
+    the same view rendered again with another seed (as stored: the 16-bit rounding, the
+    folder's exposure)}: the Monte Carlo noise floor of the held-out rig's errors."""
+    import imageio.v3 as iio
+    import mitsuba_variant
+
+    from calib.results.errors import delta_e
+    from calib.tables.io import read_png16
+    from reference_materials import linear_to_srgb
+
+    mi, _ = mitsuba_variant.select_variant("auto")
+    index = json.loads(INDEX.read_text())["folders"]
+    out = {}
+    for name in names:
+        e, size = index[name], index[name]["size"]
+        r = refs.render_view(mi, refs.folder_scenes(mi, name, size, n_lights=len(LIGHTS)),
+                             refs.views_of(name)[view], size, e["views"][view]["spp"],
+                             SEED + 100 + view, mitsuba_lighting(name))
+        again = np.rint(np.clip(r["rgb"] / e["storage_scale"], 0, 1) * 65535) / 65535
+        stored = read_png16(HELD / name / f"view{view}.png") / 65535.0
+        counted = iio.imread(HELD / name / f"mask{view}.png") > 0
+        shown = [np.rint(255 * linear_to_srgb(np.minimum(e["view_exposure"] * x, 1.0)))[counted]
+                 / 255 for x in (stored, again)]
+        out[name] = float(delta_e(*shown).mean())
+        print(f"  {name} view {view}: noise ΔE00 {out[name]:.3f}", flush=True)
+    return out
+
+
 # ----------------------------------------------------------------------------- fits and scores
 def with_materials(state: State, materials: dict) -> State:
     """`state` with its materials replaced by `materials` (name -> model Material)."""
@@ -257,7 +287,16 @@ def main(argv=None) -> int:
                     "environment pass, as references.py's --spp")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "splits.json")
     ap.add_argument("--tables", action="store_true", help="print the table of --out")
+    ap.add_argument("--noise", action="store_true", help="fit nothing: render view 0 of each "
+                    "held-out rig folder again with another seed and record, in --out, its "
+                    "mean ΔE00 to the stored one")
     a = ap.parse_args(argv)
+    if a.noise:
+        record = json.loads(a.out.read_text())
+        record["noise_delta_e_view0"] = {**record.get("noise_delta_e_view0", {}),
+                                         **noise(a.materials)}
+        a.out.write_text(json.dumps(record, indent=1) + "\n")
+        return 0
     if a.tables:
         print(tables(json.loads(a.out.read_text())["rows"]))
         return 0
@@ -276,15 +315,16 @@ def main(argv=None) -> int:
                       f"held-out views {r['holdout_errors']['delta_e_mean']:.2f}, held-out rig "
                       f"{r['rig_errors']['delta_e_mean']:.2f} "
                       f"(highlight {r['rig_errors']['delta_e_highlight']:.2f})", flush=True)
-    old = json.loads(a.out.read_text())["rows"] if a.out.exists() else []
+    old = json.loads(a.out.read_text()).get("rows", []) if a.out.exists() else []
     done = {(r["folder"], r["mode"]) for r in rows}
     keep = [r for r in old if (r["folder"], r["mode"]) not in done]
     order = {n: i for i, n in enumerate(MATERIALS)}
     rows = sorted(keep + rows, key=lambda r: (r["mode"] != "display", order[r["folder"]],
                                               list(SPLITS).index(r["split"])))
-    a.out.write_text(json.dumps(dict(command=COMMAND, render_s=round(rendered, 1),
-                                     total_s=round(time.perf_counter() - t0, 1), rows=rows),
-                                indent=1) + "\n")
+    record = json.loads(a.out.read_text()) if a.out.exists() else {}
+    record.update(command=COMMAND, render_s=round(rendered, 1),
+                  total_s=round(time.perf_counter() - t0, 1), rows=rows)
+    a.out.write_text(json.dumps(record, indent=1) + "\n")
     print(tables(rows))
     return 0
 
