@@ -213,14 +213,15 @@ def _material(table, where: str) -> Material:
     return Material.make(**v, back=back)
 
 
-MATERIAL_NAME_FORBIDDEN = ".[]*"  # they would make parameter paths ambiguous
+MATERIAL_NAME_FORBIDDEN = ".[]*{},()"  # they would make parameter paths ambiguous
 
 
 def _check_material_name(m: str, name: str) -> None:
     if not m or any(c in m for c in MATERIAL_NAME_FORBIDDEN) or m != m.strip():
         raise SceneError(f"{name}: materials.{m!r}: a material name must be non-empty, without "
-                         "surrounding spaces and without '.', '[', ']' or '*' (they would make "
-                         "parameter paths such as materials.NAME.diffuse ambiguous)")
+                         "surrounding spaces and without '.', '[', ']', '*', '{', '}', ',', "
+                         "'(' or ')' (they would make parameter paths and patterns such as "
+                         "materials.NAME.diffuse ambiguous)")
 
 
 def _camera(values: dict, width: int, height: int, where: str) -> Camera:

@@ -87,3 +87,13 @@ def test_calib_fit_ties_on_the_command_line_and_writes_both_keys(job):
     assert m["ambient"][:3] == m["diffuse"][:3]
     code, err = job("fit", scene, "--tie", "materials.paint.{ambient,diffuse", "-o", out)
     assert "materials.paint.{ambient,diffuse" in err[0] and "not a name" in err[0]
+
+
+@pytest.mark.parametrize("name", ["a,b", "(old)", "{x}"])
+def test_a_material_name_with_pattern_syntax_is_refused(name):
+    from model.scene import SceneError
+
+    d = {"viewport": {"width": 8, "height": 8}, "materials": {name: {}},
+         "objects": [{"mesh": "box", "material": name}]}
+    with pytest.raises(SceneError, match="'\\{', '\\}', ','"):
+        scene(d)
