@@ -20,7 +20,9 @@ true` (lighting in linear light, sRGB-encoded as it is written) and gives the pr
 `pbr_linear_<folder>`, whose C header is examples/presets_measured_linear.h (its
 calib_apply_lights() enables GL_FRAMEBUFFER_SRGB); `linear_inverse` fits them in linear light
 under the rig's `falloff = "inverse_square"` too, for the comparison only (no preset: the
-falloff is the rig's, not the material's). The time of the whole set is measured twice: with
+falloff is the rig's, not the material's). In both linear modes the diffuse materials
+(ALBEDO_TIED) are fitted with their ambient tied to their diffuse, one albedo: that split
+transfers to other lights (experiments/splits.py). The time of the whole set is measured twice: with
 an empty compilation cache and with it warm.
 """
 
@@ -61,6 +63,11 @@ STRUCTURES = ("building", "frame")
 COMMAND = "python experiments/preset_library.py"
 # mode -> the preset name's prefix (None: fitted for the comparison only, no preset)
 MODES = {"display": "pbr_", "linear": "pbr_linear_", "linear_inverse": None}
+# the diffuse materials' linear-light presets ship one albedo (ambient tied to diffuse): of the
+# two splits it is the one that transfers to lights placed otherwise (docs/references.md,
+# "Ambient and diffuse: which split transfers"; experiments/splits.py)
+ALBEDO_TIED = ("masonry", "concrete", "wood")
+ALBEDO = "materials.(*).{ambient,diffuse}"
 LINEAR_FITTED_TO = ("lighting in linear light, for a renderer that enables GL_FRAMEBUFFER_SRGB "
                     "on an sRGB-capable framebuffer (`[render] framebuffer_srgb = true`): each "
                     "fragment is sRGB-encoded as it is written")
@@ -77,14 +84,22 @@ def mode_scene(scene, mode: str):
     return scene
 
 
+def ties(name: str, mode: str) -> list[str]:
+    """The tie patterns of folder `name` in `mode`: one albedo for the diffuse materials in
+    linear light (both linear modes, so that they compare like with like)."""
+    return [ALBEDO] if mode != "display" and name in ALBEDO_TIED else []
+
+
 def fit_folder(name: str, mode: str = "display") -> dict:
     """One reference folder fitted as `calib fit` fits it, drawn as `mode` draws it; its
     result as plain data."""
     t0 = time.perf_counter()
-    result = fit(mode_scene(load_scene(REFS / name / "scene.toml"), mode), DEFAULT_FREE)
+    result = fit(mode_scene(load_scene(REFS / name / "scene.toml"), mode), DEFAULT_FREE,
+                 ties(name, mode))
     wall = time.perf_counter() - t0
     d = result.diagnosis
-    return {"folder": name, "mode": mode, "wall_s": wall, "status": result.solution.status,
+    return {"folder": name, "mode": mode, "tie": ties(name, mode), "wall_s": wall,
+            "status": result.solution.status,
             "steps": result.solution.steps, "compile_s": result.solution.compile_s,
             "run_s": result.solution.run_s, "parameters": parameter_table(result),
             "flat_profile": d.flat, "fit_errors": summary(d.views),
@@ -128,11 +143,12 @@ def preset_entry(result: dict, index: dict) -> dict:
     values = result["values"][material]
     reference = index["folders"][folder]["materials"][material]
     uncertainty = {}
-    for label, e in result["parameters"].items():
-        field = label.rsplit(".", 1)[1]
-        uncertainty[field] = {k: [float("nan") if x is None else x for x in e[k]]
-                              for k in ("stderr", "ci_low", "ci_high")}
-        uncertainty[field]["identified"] = e["identified"]
+    for e in result["parameters"].values():
+        for path in e["paths"]:          # a tied group's figures hold for each of its values
+            field = path.rsplit(".", 1)[1]
+            uncertainty[field] = {k: [float("nan") if x is None else x for x in e[k]]
+                                  for k in ("stderr", "ci_low", "ci_high")}
+            uncertainty[field]["identified"] = e["identified"]
     linear = result.get("mode", "display") == "linear"
     provenance = {
         "reference": f"examples/references/{folder}",
@@ -141,6 +157,7 @@ def preset_entry(result: dict, index: dict) -> dict:
         "fitted_to": "the thesis rig and light model, the thesis tessellation (sphere 24x12, "
                      "box, cylinder 24), Gouraud shading, 4 views; "
                      + (LINEAR_FITTED_TO + "; " if linear else "")
+                     + ("ambient tied to diffuse (one albedo); " if result.get("tie") else "")
                      + f"exposure held at the reference's ({_exposure(index['folders'][folder])})",
         "framebuffer_srgb": linear,
         "delta_e_fit_views": round(result["fit_errors"]["delta_e_mean"], 3),
