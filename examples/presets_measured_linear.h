@@ -1,6 +1,6 @@
 /*
  * CALIB_PRESETS_MEASURED_LINEAR_H: OpenGL 1.x lighting constants exported by calib 0.2.0
- * from the measured linear-light presets (model/presets_measured.toml) (view 0, sha256 6a447ad6bbc986e68fffa84eb0fe10045ef64b97aa5f67d9fbf791473a3edf1a) on 2026-12-17T15:44:44Z.
+ * from the measured linear-light presets (model/presets_measured.toml) (view 0, sha256 6a447ad6bbc986e68fffa84eb0fe10045ef64b97aa5f67d9fbf791473a3edf1a) on 2026-12-17T17:36:10Z.
  *
  * calib_apply_material(face, CALIB_<NAME>) replaces the thesis' switch (seed, section
  * 3.3.3): it sets GL_AMBIENT, GL_DIFFUSE, GL_SPECULAR, GL_EMISSION and GL_SHININESS.
@@ -52,16 +52,16 @@
 #endif
 
 /* Materials (front, and back where a back material exists). */
-static const GLfloat PBR_LINEAR_MASONRY_AMBIENT[4] = { 0.09175704f, 0.06861244f, 0.063776165f, 1.0f };
-static const GLfloat PBR_LINEAR_MASONRY_DIFFUSE[4] = { 0.13037907f, 0.023331268f, 0.0017447226f, 1.0f };
-static const GLfloat PBR_LINEAR_MASONRY_SPECULAR[4] = { 0.27356505f, 0.13927832f, 0.11142792f, 1.0f };
+static const GLfloat PBR_LINEAR_MASONRY_AMBIENT[4] = { 0.1036814f, 0.054320112f, 0.04412737f, 1.0f };
+static const GLfloat PBR_LINEAR_MASONRY_DIFFUSE[4] = { 0.1036814f, 0.054320112f, 0.04412737f, 1.0f };
+static const GLfloat PBR_LINEAR_MASONRY_SPECULAR[4] = { 0.32728314f, 0.07712264f, 0.02792832f, 1.0f };
 static const GLfloat PBR_LINEAR_MASONRY_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
-static const GLfloat PBR_LINEAR_MASONRY_SHININESS = 5.9464264f;
-static const GLfloat PBR_LINEAR_CONCRETE_AMBIENT[4] = { 0.38064808f, 0.38064808f, 0.38064808f, 1.0f };
-static const GLfloat PBR_LINEAR_CONCRETE_DIFFUSE[4] = { 0.191834f, 0.191834f, 0.191834f, 1.0f };
-static const GLfloat PBR_LINEAR_CONCRETE_SPECULAR[4] = { 0.80888873f, 0.80888873f, 0.80888873f, 1.0f };
+static const GLfloat PBR_LINEAR_MASONRY_SHININESS = 5.878064f;
+static const GLfloat PBR_LINEAR_CONCRETE_AMBIENT[4] = { 0.32345438f, 0.32345438f, 0.32345438f, 1.0f };
+static const GLfloat PBR_LINEAR_CONCRETE_DIFFUSE[4] = { 0.32345438f, 0.32345438f, 0.32345438f, 1.0f };
+static const GLfloat PBR_LINEAR_CONCRETE_SPECULAR[4] = { 0.72282743f, 0.72282743f, 0.72282743f, 1.0f };
 static const GLfloat PBR_LINEAR_CONCRETE_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
-static const GLfloat PBR_LINEAR_CONCRETE_SHININESS = 7.490334f;
+static const GLfloat PBR_LINEAR_CONCRETE_SHININESS = 12.711931f;
 static const GLfloat PBR_LINEAR_ALUMINUM_POLISHED_AMBIENT[4] = { 0.15136681f, 0.14981835f, 0.15036306f, 1.0f };
 static const GLfloat PBR_LINEAR_ALUMINUM_POLISHED_DIFFUSE[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
 static const GLfloat PBR_LINEAR_ALUMINUM_POLISHED_SPECULAR[4] = { 1.0f, 1.0f, 1.0f, 1.0f };
@@ -72,11 +72,11 @@ static const GLfloat PBR_LINEAR_ALUMINUM_BRUSHED_DIFFUSE[4] = { 0.08394287f, 0.0
 static const GLfloat PBR_LINEAR_ALUMINUM_BRUSHED_SPECULAR[4] = { 1.0f, 1.0f, 1.0f, 1.0f };
 static const GLfloat PBR_LINEAR_ALUMINUM_BRUSHED_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
 static const GLfloat PBR_LINEAR_ALUMINUM_BRUSHED_SHININESS = 11.50175f;
-static const GLfloat PBR_LINEAR_WOOD_AMBIENT[4] = { 0.41760793f, 0.350006f, 0.2029448f, 1.0f };
-static const GLfloat PBR_LINEAR_WOOD_DIFFUSE[4] = { 0.21575463f, 0.0f, 0.0f, 1.0f };
-static const GLfloat PBR_LINEAR_WOOD_SPECULAR[4] = { 1.0f, 0.99999475f, 0.43510842f, 1.0f };
+static const GLfloat PBR_LINEAR_WOOD_AMBIENT[4] = { 0.35111585f, 0.22561596f, 0.12743945f, 1.0f };
+static const GLfloat PBR_LINEAR_WOOD_DIFFUSE[4] = { 0.35111585f, 0.22561596f, 0.12743945f, 1.0f };
+static const GLfloat PBR_LINEAR_WOOD_SPECULAR[4] = { 1.0f, 1.0f, 0.6230387f, 1.0f };
 static const GLfloat PBR_LINEAR_WOOD_EMISSION[4] = { 0.0f, 0.0f, 0.0f, 1.0f };
-static const GLfloat PBR_LINEAR_WOOD_SHININESS = 17.9402f;
+static const GLfloat PBR_LINEAR_WOOD_SHININESS = 47.858646f;
 static const GLfloat PBR_LINEAR_STEEL_AMBIENT[4] = { 0.22924154f, 0.22475196f, 0.21396239f, 1.0f };
 static const GLfloat PBR_LINEAR_STEEL_DIFFUSE[4] = { 0.06694209f, 0.041009553f, 0.0f, 1.0f };
 static const GLfloat PBR_LINEAR_STEEL_SPECULAR[4] = { 1.0f, 1.0f, 1.0f, 1.0f };

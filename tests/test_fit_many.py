@@ -23,6 +23,7 @@ from model import render, to_uint8
 from model.budget import BudgetError, need
 
 MAX_STEPS, N = 30, 5
+FAIL_STEPS = 5
 COMPILING = ("/jax/core/compile/jaxpr_to_mlir_module_duration",
              "/jax/core/compile/backend_compile_duration")
 
@@ -48,9 +49,10 @@ def job():
 @pytest.fixture(scope="module")
 def batch(job):
     fitted, _, members = job
-    fits = calib.fit_many(fitted, targets=[[t] for t in members], max_steps=MAX_STEPS,
+    # 5 LM steps and 20 of L-BFGS-B's polish: the trials converge, the red target runs out
+    fits = calib.fit_many(fitted, targets=[[t] for t in members], max_steps=FAIL_STEPS,
                           lockstep=N)
-    singles = [calib.fit(fitted, targets=[t], max_steps=MAX_STEPS) for t in members]
+    singles = [calib.fit(fitted, targets=[t], max_steps=FAIL_STEPS) for t in members]
     return fits, singles
 
 
@@ -89,13 +91,13 @@ def test_a_second_batch_of_the_same_size_compiles_nothing(job, batch):
     held = mapped_programs()
     try:
         others = trials(12, N, clean)
-        fits = calib.fit_many(fitted, targets=[[t] for t in others], max_steps=MAX_STEPS,
+        fits = calib.fit_many(fitted, targets=[[t] for t in others], max_steps=FAIL_STEPS,
                               lockstep=N)
     finally:
         monitoring.unregister_event_duration_listener(listener)
     assert compiles == [], compiles
     assert mapped_programs() == held
-    one = calib.fit(fitted, targets=[others[0]], max_steps=MAX_STEPS)
+    one = calib.fit(fitted, targets=[others[0]], max_steps=FAIL_STEPS)
     np.testing.assert_allclose(fits[0].values, one.values, rtol=1e-6, atol=1e-9)
 
 

@@ -231,6 +231,11 @@ def start_scale(problem, u0) -> tuple[jax.Array, float]:
 
 
 MAX_STEPS = ("max_steps_reached", "nonlinear_max_steps_reached")
+POLISH = 4
+"""L-BFGS-B's iteration limit in the polish, in multiples of `max_steps`. An iteration costs a
+gradient, a fraction of an LM step's Jacobian, and a quasi-Newton method needs more of them:
+the thesis frame's outlier refit, 50 colors and shininess values, takes some 210 from LM's
+end."""
 
 
 def solve(problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
@@ -240,7 +245,8 @@ def solve(problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
 
     polish: where the solver runs out of steps, or stops "successful" where it is no stationary
     point (calib.solve.stationary: one value alone would still lower the cost), L-BFGS-B goes on
-    from where it stopped, in the physical values with their bounds as they are. Where vertex colors clamp and a
+    from where it stopped, in the physical values with their bounds as they are, for at most
+    POLISH · max_steps iterations. Where vertex colors clamp and a
     highlight's size trades with its width, the cost has a long curved valley, and where an
     optimum lies on a bound (a specular that would be brighter than 1) the reflection that
     keeps values in range puts a kink there: LM creeps along the one and steps across the
@@ -265,7 +271,7 @@ def polished(first: Solution, max_steps: int = 200, rtol: float = 1e-6,
     it is not stationary, L-BFGS-B from where it stopped (see `solve`), both solves counted."""
     if first.status not in MAX_STEPS + (NOT_STATIONARY,):
         return first
-    more = _bounded(first.problem, first.values, max_steps, rtol, progress)
+    more = _bounded(first.problem, first.values, POLISH * max_steps, rtol, progress)
     return replace(more, steps=first.steps + more.steps, compile_s=first.compile_s +
                    more.compile_s, run_s=first.run_s + more.run_s, start_cost=first.start_cost,
                    solver=first.solver, history=first.history + more.history,
