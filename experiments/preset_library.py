@@ -3,7 +3,8 @@
     python experiments/preset_library.py [--folders ...] [--modes ...] [--out docs/preset_library.json]
     python experiments/preset_library.py --tables docs/preset_library.json
 
-Fits, as `calib fit` does (start scan, LM, outliers, diagnosis), each folder of
+Fits, through `calib fit`'s sweep (one per mode and tie; start scan, LM, outliers, diagnosis;
+the results read back from each fit's REPORT.json and FITTED.toml), each folder of
 examples/references (experiments/references.py renders them) under the thesis' own rig and
 tessellation, so that the presets serve the thesis' renderer: every material's ambient,
 diffuse, specular and shininess free, the exposure held at the reference's (the view's
@@ -29,6 +30,7 @@ an empty compilation cache and with it warm.
 from __future__ import annotations
 
 import argparse
+import csv
 import dataclasses
 import json
 import os
@@ -44,9 +46,8 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 import tomli_w  # noqa: E402
 
-from calib import DEFAULT_FREE, fit  # noqa: E402
-from calib.results.errors import summary  # noqa: E402
-from calib.results.record import now, parameter_table  # noqa: E402
+from calib.sweep import folder as sweep_folder  # noqa: E402
+from calib.results.record import now  # noqa: E402
 from calib.solve import programs  # noqa: E402
 from calib.tables.cheader import to_c  # noqa: E402
 from calib.tables.export import toml_text  # noqa: E402
@@ -74,7 +75,7 @@ LINEAR_FITTED_TO = ("lighting in linear light, for a renderer that enables GL_FR
 
 
 def mode_scene(scene, mode: str):
-    """The reference scene as `mode` draws it (MODES)."""
+    """A loaded reference scene as `mode` draws it (MODES); `scene_file` writes the same."""
     if mode == "display":
         return scene
     scene = dataclasses.replace(scene, framebuffer_srgb=True)
@@ -84,32 +85,46 @@ def mode_scene(scene, mode: str):
     return scene
 
 
+def scene_file(name: str, mode: str, folder: Path) -> Path:
+    """Reference folder `name`'s scene as `mode` draws it (MODES), written to `folder` as
+    `<name>.toml` (its targets and masks named by absolute path): a sweep's scene file."""
+    doc = tomllib.loads((REFS / name / "scene.toml").read_text())
+    for view in doc["views"]:
+        for key in ("target", "mask"):
+            if key in view:
+                view[key] = str((REFS / name / view[key]).resolve())
+    if mode != "display":
+        doc.setdefault("render", {})["framebuffer_srgb"] = True
+    if mode == "linear_inverse":
+        doc["rig"]["falloff"] = "inverse_square"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.toml"
+    path.write_text(tomli_w.dumps(doc))
+    return path
+
+
 def ties(name: str, mode: str) -> list[str]:
     """The tie patterns of folder `name` in `mode`: one albedo for the diffuse materials in
     linear light (both linear modes, so that they compare like with like)."""
     return [ALBEDO] if mode != "display" and name in ALBEDO_TIED else []
 
 
-def fit_folder(name: str, mode: str = "display") -> dict:
-    """One reference folder fitted as `calib fit` fits it, drawn as `mode` draws it; its
-    result as plain data."""
-    t0 = time.perf_counter()
-    result = fit(mode_scene(load_scene(REFS / name / "scene.toml"), mode), DEFAULT_FREE,
-                 ties(name, mode))
-    wall = time.perf_counter() - t0
-    d = result.diagnosis
-    return {"folder": name, "mode": mode, "tie": ties(name, mode), "wall_s": wall,
-            "status": result.solution.status,
-            "steps": result.solution.steps, "compile_s": result.solution.compile_s,
-            "run_s": result.solution.run_s, "parameters": parameter_table(result),
-            "flat_profile": d.flat, "fit_errors": summary(d.views),
-            "holdout_errors": summary(list(result.holdout.values())),
-            "values": {m: _material(result, m) for m in result.scene.lighting.materials}}
+def fitted_result(name: str, mode: str, outdir: Path, seconds: float) -> dict:
+    """Folder `name`'s fit in `mode` as plain data, from the sweep's files in `outdir` (its
+    REPORT.json, and its FITTED.toml for every material value, float32 as the file holds it)."""
+    rep = json.loads(sweep_folder.report(outdir, name).read_text())
+    kept = sweep_folder.fitted(outdir, name)
+    materials = load_scene(kept).lighting.materials if kept.is_file() else {}
+    return {"folder": name, "mode": mode, "tie": ties(name, mode), "wall_s": seconds,
+            "status": rep["solver"]["status"], "steps": rep["solver"]["steps"],
+            "compile_s": rep["seconds"]["compile"], "run_s": rep["seconds"]["run"],
+            "parameters": rep["parameters"], "flat_profile": rep["flat_profile"],
+            "fit_errors": rep["image_errors"], "holdout_errors": rep["holdout_errors"],
+            "values": {m: _material(v) for m, v in materials.items()}}
 
 
-def _material(result, name: str) -> dict:
-    """The fitted material `name` as scene-file values (all components, float32)."""
-    m = result.state.lighting.materials[name]
+def _material(m) -> dict:
+    """A fitted material as scene-file values (all components, float32)."""
     return {f: [f32_float(x) for x in np.asarray(getattr(m, f)).reshape(-1)]
             for f in ("ambient", "diffuse", "specular", "emission")} | {
         "shininess": f32_float(np.asarray(m.shininess))}
@@ -121,19 +136,34 @@ def jobs(folders, modes) -> list[tuple[str, str]]:
     return [(f, m) for m in modes for f in folders if m == "display" or f in MATERIALS]
 
 
-def run_all(todo) -> tuple[list, float]:
-    """Every (folder, mode) fitted, the programs this process holds dropped first (a second
-    run gets them from the cache folder, as a later process would); (results, wall seconds)."""
+def run_all(todo, work: Path) -> tuple[list, float]:
+    """Every (folder, mode) fitted by `calib fit`'s sweep, one sweep per mode and tie (every
+    option applies to every scene of a sweep), in this process, into folders under `work`;
+    the programs this process holds dropped first (a second run gets them from the cache
+    folder, as a later process would). (results in `todo`'s order, wall seconds)."""
+    from calib.cli import main as calib_main
+
     programs.forget()
+    work.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    out = []
+    groups: dict = {}
     for name, mode in todo:
-        out.append(fit_folder(name, mode))
-        r, h = out[-1], out[-1]["holdout_errors"]
-        print(f"  {name:18s} {mode:14s} {r['wall_s']:5.1f} s  {r['status']}, {r['steps']} steps"
-              f"  ΔE00 fit {r['fit_errors']['delta_e_mean']:.2f}, held out "
-              f"{h['delta_e_mean']:.2f} (highlight {h['delta_e_highlight']:.2f})", flush=True)
-    return out, time.perf_counter() - t0
+        groups.setdefault((mode, tuple(ties(name, mode))), []).append(name)
+    out = {}
+    for (mode, tie), names in groups.items():
+        outdir = Path(tempfile.mkdtemp(prefix=f"{mode}-", dir=work))
+        files = [scene_file(n, mode, outdir.with_name(outdir.name + "-scenes")) for n in names]
+        calib_main(["fit", *map(str, files), "-o", f"{outdir}/", "--quiet"]
+                   + [a for t in tie for a in ("--tie", t)])
+        with open(outdir / "results.csv", newline="") as f:
+            seconds = {row["scene"]: float(row["seconds"]) for row in csv.DictReader(f)}
+        for name in names:
+            r = out[name, mode] = fitted_result(name, mode, outdir, seconds[name])
+            h = r["holdout_errors"]
+            print(f"  {name:18s} {mode:14s} {r['wall_s']:5.1f} s  {r['status']}, {r['steps']} "
+                  f"steps  ΔE00 fit {r['fit_errors']['delta_e_mean']:.2f}, held out "
+                  f"{h['delta_e_mean']:.2f} (highlight {h['delta_e_highlight']:.2f})", flush=True)
+    return [out[j] for j in todo], time.perf_counter() - t0
 
 
 def preset_entry(result: dict, index: dict) -> dict:
@@ -267,14 +297,15 @@ def main(argv=None) -> int:
         return 0
     index = json.loads((REFS / "references.json").read_text())
     load0 = os.getloadavg()
-    with tempfile.TemporaryDirectory() as cache:
+    with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as work:
+        os.environ["CALIB_CACHE"] = cache     # the sweep's cache folder: empty at first
         programs.use_cache(cache)
         print("cold (empty compilation cache):", flush=True)
         todo = jobs(a.folders, a.modes)
-        results, cold = run_all(todo)
+        results, cold = run_all(todo, Path(work) / "cold")
         print(f"  all {len(todo)} fits: {cold:.1f} s", flush=True)
         print("warm (the programs from that cache, as a second process gets them):", flush=True)
-        _, warm = run_all(todo)
+        _, warm = run_all(todo, Path(work) / "warm")
         print(f"  all {len(todo)} fits: {warm:.1f} s", flush=True)
     from bench_render import machine_facts  # noqa: PLC0415
 
