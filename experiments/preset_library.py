@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import dataclasses
 import json
 import os
 import sys
@@ -53,7 +52,7 @@ from calib.tables.cheader import to_c  # noqa: E402
 from calib.tables.export import toml_text  # noqa: E402
 from calib.tables.numbers import f32_float  # noqa: E402
 from calib.tables.table import build_table  # noqa: E402
-from model import load_scene, presets  # noqa: E402
+from model import load_scene, loads_scene, presets  # noqa: E402
 
 REFS = ROOT / "examples" / "references"
 PRESETS = ROOT / "model" / "presets_measured.toml"
@@ -74,29 +73,30 @@ LINEAR_FITTED_TO = ("lighting in linear light, for a renderer that enables GL_FR
                     "fragment is sRGB-encoded as it is written")
 
 
-def mode_scene(scene, mode: str):
-    """A loaded reference scene as `mode` draws it (MODES); `scene_file` writes the same."""
-    if mode == "display":
-        return scene
-    scene = dataclasses.replace(scene, framebuffer_srgb=True)
-    if mode == "linear_inverse":
-        scene = dataclasses.replace(scene, rig=dataclasses.replace(scene.rig,
-                                                                   falloff="inverse_square"))
-    return scene
-
-
-def scene_file(name: str, mode: str, folder: Path) -> Path:
-    """Reference folder `name`'s scene as `mode` draws it (MODES), written to `folder` as
-    `<name>.toml` (its targets and masks named by absolute path): a sweep's scene file."""
-    doc = tomllib.loads((REFS / name / "scene.toml").read_text())
-    for view in doc["views"]:
-        for key in ("target", "mask"):
-            if key in view:
-                view[key] = str((REFS / name / view[key]).resolve())
+def mode_text(folder: Path, mode: str) -> str:
+    """`folder`'s scene.toml as `mode` draws it (MODES): `[render] framebuffer_srgb` in both
+    linear modes, the rig's 1/d² falloff in linear_inverse."""
+    doc = tomllib.loads((folder / "scene.toml").read_text())
     if mode != "display":
         doc.setdefault("render", {})["framebuffer_srgb"] = True
     if mode == "linear_inverse":
         doc["rig"]["falloff"] = "inverse_square"
+    return tomli_w.dumps(doc)
+
+
+def mode_scene(folder: Path, mode: str):
+    """`folder`'s reference scene as `mode` draws it, loaded (its files read from `folder`)."""
+    return loads_scene(mode_text(folder, mode), folder, str(folder / "scene.toml"))
+
+
+def scene_file(name: str, mode: str, folder: Path) -> Path:
+    """Reference folder `name`'s scene as `mode` draws it, written to `folder` as
+    `<name>.toml` with its targets and masks named by absolute path: a sweep's scene file."""
+    doc = tomllib.loads(mode_text(REFS / name, mode))
+    for view in doc["views"]:
+        for key in ("target", "mask"):
+            if key in view:
+                view[key] = str((REFS / name / view[key]).resolve())
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{name}.toml"
     path.write_text(tomli_w.dumps(doc))

@@ -63,7 +63,6 @@ from calib.problem.targets import load_target  # noqa: E402
 from calib.results.errors import image_errors, summary  # noqa: E402
 from calib.results.images import view_image  # noqa: E402
 from calib.tables.numbers import f32_float  # noqa: E402
-from model import load_scene  # noqa: E402
 from model.presets import preset  # noqa: E402
 from model.render import prepare  # noqa: E402
 from model.state import Lighting  # noqa: E402
@@ -228,7 +227,7 @@ def rig_errors(name: str, materials: dict, mode: str = "display") -> dict:
     """Image errors of `materials` drawn by GL (as `mode` draws: preset_library.MODES) under
     the held-out rig of folder `name`, every view, against its references
     (calib.results.errors.summary over the views)."""
-    scene = lib.mode_scene(load_scene(HELD / name / "scene.toml"), mode)
+    scene = lib.mode_scene(HELD / name, mode)
     state = with_materials(make_state(scene), materials)
     views = []
     for i in range(len(scene.views)):
@@ -244,7 +243,7 @@ def split_row(name: str, split: str, mode: str = "display") -> dict:
     and judged: its fitted colors, its errors on the thesis rig's held-out views and on the
     held-out rig."""
     t0 = time.perf_counter()
-    scene = lib.mode_scene(load_scene(REFS / name / "scene.toml"), mode)
+    scene = lib.mode_scene(REFS / name, mode)
     result = fit(scene, DEFAULT_FREE, SPLITS[split])
     wall = time.perf_counter() - t0
     materials = result.state.lighting.materials

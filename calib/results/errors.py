@@ -31,8 +31,8 @@ LABELS = {"rmse_255": "RMSE (of 255)", "delta_e_mean": "mean ΔE00",
 """What a person calls each image error (tables and pictures print these, not the keys)."""
 FRACTIONS = ("saturated_target", "saturated_fit")   # printed as percentages
 HIGHLIGHT = 0.05
-SSIM_WINDOW = 7   # skimage's default window side
 """The fraction of a target's counted pixels, its brightest, that `delta_e_highlight` averages."""
+SSIM_WINDOW = 7   # skimage's default window side
 
 
 def error_text(errors: dict) -> str:
@@ -93,9 +93,12 @@ def _ssim(pred: np.ndarray, target: np.ndarray, counted: np.ndarray) -> float:
         return float("nan")
 
     def span(hits, n):   # the counted extent and a window's reach, at least a window wide
-        lo, hi = max(hits[0] - SSIM_WINDOW // 2 - 1, 0), min(hits[-1] + SSIM_WINDOW // 2 + 2, n)
-        hi = max(hi, min(lo + SSIM_WINDOW, n))
-        return slice(max(min(lo, hi - SSIM_WINDOW), 0), hi)
+        reach = SSIM_WINDOW // 2 + 1
+        lo, hi = max(hits[0] - reach, 0), min(hits[-1] + reach + 1, n)
+        if hi - lo < SSIM_WINDOW:
+            hi = min(lo + SSIM_WINDOW, n)
+            lo = max(hi - SSIM_WINDOW, 0)
+        return slice(lo, hi)
 
     box = (span(np.flatnonzero(counted.any(axis=1)), counted.shape[0]),
            span(np.flatnonzero(counted.any(axis=0)), counted.shape[1]))

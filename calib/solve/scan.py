@@ -183,9 +183,10 @@ def _reduced_terms(plan, data, v):
             jnp.asarray(seeds))
         # a corner reads the columns of its triangle's material only
         names = view.geometry.material_names
-        reads = np.array([[t is None or n in t for t in touch] for n in names], np.float64)
+        by_material = np.array([[t is None or n in t for t in touch] for n in names],
+                               np.float64)
         material = jnp.asarray(view.geometry.material)[jnp.asarray(view.corner)[:, 0]]
-        reads = jnp.asarray(reads)[material]                              # (K, columns)
+        reads = jnp.asarray(by_material)[material]                        # (K, columns)
         # a column moves only its own channel's rows (module: `blocks`), so each block's
         # normal equations are formed from that channel alone: H has no entry between blocks
         resid = jnp.sum(jnp.moveaxis(view.G, 1, -1) * C[:, None], axis=2) \
