@@ -119,6 +119,10 @@ def cmd_export(args) -> int:
 
 
 def cmd_fit(args) -> int:
+    if getattr(args, "joint", False):        # several files, one fit
+        from .joint.command import cmd_joint
+
+        return cmd_joint(args)
     if isinstance(args.scene, list):         # from the command line: one fit, or a sweep
         from .sweep.sweep import cmd_sweep, is_sweep
 
@@ -292,6 +296,9 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("--quiet", action="store_true",
                    help="print nothing on stdout (no progress, no table): warnings and errors "
                         "still go to stderr, and the exit status tells the outcome")
+    f.add_argument("--joint", action="store_true",
+                   help="one fit over every scene file, sharing what they name alike (the "
+                        "rig, lights, light model, materials of one name) into -o OUTDIR/")
     f.add_argument("--jobs", type=_positive_int, metavar="N",
                    help="a sweep's fits on N local worker processes (default 1: this process)")
     f.add_argument("--scheduler", metavar="ADDRESS",

@@ -232,10 +232,16 @@ def concluded(solution, start, images, held: dict, held_images: dict, found, not
                  failure=failure, options=options)
     if result.success and any(codecs_of(problem)):     # JPEG targets: the codec's intervals
         result = with_codec_intervals(result)
+    holdout_errors(result, held, held_images)
+    return result
+
+
+def holdout_errors(result: Fit, held: dict, held_images: dict) -> None:
+    """Fill `result.holdout` and `holdout_images` from the held-out views' Shots `held` and
+    their fitted images `held_images` ({scene view index: ...}), at the fitted exposures."""
     for i, image in held_images.items():
-        target = load_target(problem.scene, i)
-        shown = target.display(float(solution.state.views[i].exposure))
+        target = load_target(result.scene, i)
+        shown = target.display(float(result.state.views[i].exposure))
         covered = held[i].geometry.frags.coverage()
         result.holdout[i] = image_errors(image, shown, target.counted, covered)
         result.holdout_images[i] = image
-    return result

@@ -8,7 +8,7 @@ fragments zero weight and a pixel index past the image (dropped where images are
 padded vertices are lit and never read. The rows of each view are then cut back to its own
 length, so the residual is the same vector, in the same order, as view by view.
 
-    batches = stack(views)              # tuple of Batch, one per lighting key
+    batches = stack(views)              # tuple of Batch, one per structure (lighting key, ...
     rows = each(batches, fn)            # fn(one ViewData) -> (rows,), cut and concatenated
 """
 
@@ -20,7 +20,7 @@ import numpy as np
 
 
 class Batch(eqx.Module):
-    """ViewData of one lighting key stacked along a leading axis B; per view (static): its
+    """ViewData of one structure stacked along a leading axis B; per view (static): its
     position in the list of views, its number of residual rows and of visible vertices."""
 
     views: object
@@ -66,11 +66,13 @@ def _stack(views: list):
 
 
 def stack(views, sizes=view_rows) -> tuple[Batch, ...]:
-    """The views grouped by lighting key (one program each), each group stacked; sizes(view):
-    its residual rows (what `each` cuts a view's output back to)."""
+    """The views grouped by structure (one program each: the lighting key, and the
+    geometry's static parts, e.g. its material names, which differ between the files of a
+    joint fit), each group stacked; sizes(view): its residual rows (what `each` cuts a view's
+    output back to)."""
     groups: dict = {}
     for i, v in enumerate(views):
-        groups.setdefault(v.key, []).append(i)
+        groups.setdefault(jax.tree_util.tree_structure(v), []).append(i)
     return tuple(Batch(_stack([views[i] for i in g]), tuple(g),
                        tuple(sizes(views[i]) for i in g),
                        tuple(len(views[i].geometry.eye_positions) for i in g))

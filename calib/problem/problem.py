@@ -172,36 +172,14 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
     held = frozenset(i for i, v in enumerate(scene.views) if v.holdout)
     params = select(state, list(free), list(tie), held)
     exposed = {p.owner for g in params.groups for p in g.paths if p.kind == "view"}
-    exact = (loss == "rgb" and scene.shade_model != "phong" and not scene.framebuffer_srgb
-             and not exposed)
-    if reduce and not exact:
-        raise FitError("the per-triangle reduction is exact only for the quadratic loss 'rgb', "
-                       "Gouraud or flat shading written as it is (no framebuffer_srgb) and "
-                       "fixed exposures; use the full residual")
-    reduce = exact if reduce is None else reduce
-    name = scene.path or "scene"
-    for i in exposed:
-        if scene.views[i].encoding != "linear":
-            raise FitError(f"{name}: views[{i}].exposure is free but views[{i}].encoding is "
-                           "\"display\": an exposure applies to a linear target only")
+    reduce = reduction([scene], loss, exposed, reduce)
+    check_exposed(scene, exposed)
     keep = generic_flags(params, state)
     # weights are relative: scaled to mean 1 over the fitted views, so a one-view fit does not
     # depend on its weight (the stopping rules compare costs with absolute tolerances)
     mean_weight = float(np.mean([scene.views[i].weight for i in view_ids]))
-    views, loaded, shown = [], [], {}
-    for k, i in enumerate(view_ids):
-        view = scene.views[i]
-        given = lambda xs: None if xs is None or k >= len(xs) else xs[k]
-        target = load_target(scene, i, given(targets), given(masks))
-        cam = view.camera
-        lighting = own_lighting(state, i, cam.eye, cam.center)   # the view's key is its own
-        key = generic_key(lighting) if generic else lighting_key(lighting, keep)
-        data = prepare_view(prepare(scene, i), cam.eye, cam.center, key, target,
-                            float(state.views[i].exposure), view.weight / mean_weight, i,
-                            i in exposed)
-        shown[i] = check_prepared(scene, data, i, target.source or name)
-        views.append(data)
-        loaded.append(target)
+    views, loaded, shown = prepare_views(scene, state, keep, exposed, targets, masks, generic,
+                                         mean_weight)
     check_exposure_gauge(scene, state, params, shown)
     prior_pair = None
     if prior is not None:
@@ -209,6 +187,55 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
         prior_pair = (mean, np.full(len(mean), np.sqrt(prior_weight)))
     return Problem(scene, params, tuple(views), tuple(loaded), view_ids, loss, reduce, dtype,
                    prior_pair, grouped)
+
+
+def reduction(scenes: list, loss: str, exposed: set, reduce: bool | None) -> bool:
+    """Whether a fit of `scenes` runs on the per-triangle reduction: `reduce` where given
+    (FitError where it is not exact), else wherever it is exact (loss "rgb", Gouraud or flat
+    shading written as it is, no fitted exposure: `exposed` holds the views whose is free)."""
+    exact = (loss == "rgb" and not exposed and
+             all(s.shade_model != "phong" and not s.framebuffer_srgb for s in scenes))
+    if reduce and not exact:
+        raise FitError("the per-triangle reduction is exact only for the quadratic loss 'rgb', "
+                       "Gouraud or flat shading written as it is (no framebuffer_srgb) and "
+                       "fixed exposures; use the full residual")
+    return exact if reduce is None else reduce
+
+
+def check_exposed(scene: Scene, exposed: set, offset: int = 0) -> None:
+    """FitError where a free exposure (`exposed`: view indices from `offset` on are the
+    scene's) belongs to a view whose target is not linear."""
+    for i in sorted(exposed):
+        j = i - offset
+        if 0 <= j < len(scene.views) and scene.views[j].encoding != "linear":
+            raise FitError(f"{scene.path or 'scene'}: views[{j}].exposure is free but views[{j}]"
+                           ".encoding is \"display\": an exposure applies to a linear target only")
+
+
+def prepare_views(scene: Scene, state: State, keep: frozenset, exposed: set, targets=None,
+                  masks=None, generic: bool = False, mean_weight: float = 1.0,
+                  offset: int = 0) -> tuple[list, list, dict]:
+    """(ViewData, Target) per fitted view of `scene`, rasterized and reduced, and {view index:
+    the names of the materials its counted pixels show}. The views are `state`'s from
+    `offset` on (a joint fit's state holds several scenes' views: calib.joint): view j of the
+    scene is `state.views[offset + j]`, and `exposed` holds those indices. keep: the lighting
+    key's flags kept general (`generic_flags`); weights are divided by `mean_weight`."""
+    views, loaded, shown = [], [], {}
+    fitted = [i for i, v in enumerate(scene.views) if not v.holdout]
+    for k, j in enumerate(fitted):
+        view, i = scene.views[j], offset + j
+        given = lambda xs: None if xs is None or k >= len(xs) else xs[k]
+        target = load_target(scene, j, given(targets), given(masks))
+        cam = view.camera
+        lighting = own_lighting(state, i, cam.eye, cam.center)   # the view's key is its own
+        key = generic_key(lighting) if generic else lighting_key(lighting, keep)
+        data = prepare_view(prepare(scene, j), cam.eye, cam.center, key, target,
+                            float(state.views[i].exposure), view.weight / mean_weight, i,
+                            i in exposed)
+        shown[i] = check_prepared(scene, data, j, target.source or scene.path or "scene")
+        views.append(data)
+        loaded.append(target)
+    return views, loaded, shown
 
 
 def check_prepared(scene: Scene, data: ViewData, i: int, where) -> list[str]:
@@ -219,7 +246,7 @@ def check_prepared(scene: Scene, data: ViewData, i: int, where) -> list[str]:
     if len(data.sel) == 0:
         raise FitError(f"{scene.path or 'scene'}: views[{i}]: no counted pixel shows the scene "
                        "(mask and geometry do not overlap)")
-    check_saturation(np.asarray(data.target), i, where, stacklevel=4)
+    check_saturation(np.asarray(data.target), i, where, stacklevel=5)
     tris = np.asarray(data.geometry.frags.tri)[np.asarray(data.sel)]
     return [scene.mesh.material_names[m]
             for m in np.unique(scene.mesh.triangle_material[np.unique(tris)])]

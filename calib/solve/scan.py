@@ -105,7 +105,8 @@ class ScanView(eqx.Module):
 
 def reduce_sample(view, shown: np.ndarray, usable: np.ndarray, member) -> tuple:
     """(ScanView, Σ w|y|² per group (P,)) of a sampled per-pixel ViewData: shown (Q, 3) its
-    display values, usable (Q, 3) the channels fitted, member(codes (K,)) -> (K, P) bool."""
+    display values, usable (Q, 3) the channels fitted, member(view, codes (K,)) -> (K, P)
+    bool."""
     frags, sel = view.geometry.frags, np.asarray(view.sel)
     tri = np.asarray(frags.tri)[sel]
     slots, first, inv = np.unique(tri, return_index=True, return_inverse=True)
@@ -125,7 +126,7 @@ def reduce_sample(view, shown: np.ndarray, usable: np.ndarray, member) -> tuple:
     b0 = total((w[:, None] * shown)[:, :, None] * beta[:, None, :])
     code = np.zeros(K, int)
     code[inv] = face_codes(view, sel)
-    member = member(code)
+    member = member(view, code)
     yy = (w * np.sum(shown ** 2, axis=1)) @ member[inv]
     geometry = eqx.tree_at(lambda g: (g.frags, g.flat_vertex), view.geometry, (None, None),
                            is_leaf=lambda x: x is None)
@@ -304,9 +305,9 @@ def _fitted(plan, data) -> list:
 
 def scan_data(problem, plan: ScanPlan, shown, usable, member):
     """The data `scan_program` reads for the sampled `problem`: shown, usable per view (Q, 3)
-    display values and fitted channels; member(codes (Q,)) -> (Q, P) bool."""
+    display values and fitted channels; member(view, codes (Q,)) -> (Q, P) bool."""
     if not plan.reduced:
-        mine = np.concatenate([member(face_codes(v, np.asarray(v.sel))) for v in
+        mine = np.concatenate([member(v, face_codes(v, np.asarray(v.sel))) for v in
                                problem.views]).T.repeat(3, axis=1)
         fit = mine & np.concatenate([u.reshape(-1) for u in usable])
         return (problem.data, jnp.asarray(fit, jnp.float64), jnp.asarray(mine, jnp.float64))

@@ -124,20 +124,24 @@ def _scan(problem, values, seed, at_values, steps, from_small) -> list[Profile]:
     plan, all_colors = _plan(problem.params)
     if not plan:
         return []
-    names = problem.views[0].geometry.material_names
     views, shown, usable = _sample_views(problem, values, np.random.default_rng(seed))
     # the fit's own residual, on the per-pixel rows of the sample
     scan = replace(problem, views=views, loss="rgb", reduce=False, prior=None)
-    codes = [_face_codes(names, fc) for _, fc, _, _ in plan]
-    member = lambda c: np.stack([np.isin(c, g) for g in codes], axis=1)   # (Q, P)
+
+    def member(view, c):
+        """(Q, P) whether each face code `c` (Q,) of `view` is one of group p's faces (the
+        codes count the view's own materials: a joint fit's views have different ones)."""
+        names = view.geometry.material_names
+        return np.stack([np.isin(c, _face_codes(names, fc)) for _, fc, _, _ in plan], axis=1)
+
     program = plan_of(scan, [(c, cols) for _, _, c, cols in plan], all_colors)
     data = scan_data(scan, program, shown, usable, member)
     own = [np.asarray(values)[c] for _, _, c, _ in plan]
     padded = np.concatenate([GRID] + (own if at_values else [GRID[-1:]] * len(plan)))
     grid, first = np.unique(padded, return_index=True)
     cost, found = run_scan(program, data, padded, values, steps, from_small)
-    sampled = sum(member(face_codes(v, np.asarray(v.sel))).sum(axis=0) for v in views)
-    pixels = sum(member(face_codes(v, np.asarray(v.sel))).sum(axis=0) for v in problem.views)
+    sampled = sum(member(v, face_codes(v, np.asarray(v.sel))).sum(axis=0) for v in views)
+    pixels = sum(member(v, face_codes(v, np.asarray(v.sel))).sum(axis=0) for v in problem.views)
     return [Profile(i, grid, cost[first, p], cols, found[first][:, cols], int(sampled[p]),
                     int(pixels[p]))
             for p, (i, _, _, cols) in enumerate(plan) if sampled[p]]

@@ -23,7 +23,7 @@ from .plan import Job, SweepError, plan
 from .task import fit_job
 
 # calib fit's arguments that are not options of each fit
-NOT_OPTIONS = ("command", "run", "debug", "scene", "output", "report", "residual_image",
+NOT_OPTIONS = ("command", "run", "debug", "scene", "output", "report", "residual_image", "joint",
                "convergence_plot", "quiet", "jobs", "scheduler")
 PER_FIT = {"report": "--report", "residual_image": "--residual-image",
            "convergence_plot": "--convergence-plot"}
