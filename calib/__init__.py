@@ -9,7 +9,8 @@ The stages, one package each: calib.problem (what is fitted to what), calib.solv
 calib.results (what the fit can tell, and its record), calib.tables (presets in, parameter
 tables out, the fit record's files), calib.check (regression checks: `calib.compare`, and
 `calib.testing`'s assertions). `calib.fit.fit` runs them in order; the `calib` command prints its result.
-calib.batch fits many target sets of one scene in one program (`calib.fit_many`).
+calib.batch fits many target sets of one scene in one program (`calib.fit_many`); calib.joint
+fits several scene files as one problem, sharing what they name alike (`calib.fit_joint`).
 """
 
 __version__ = "0.2.0"
@@ -22,6 +23,7 @@ _EXPORTS = {
     **dict.fromkeys(("Comparison", "compare"), ".check"),
     **dict.fromkeys(("Fit", "fit"), ".fit"),
     "fit_many": ".batch",
+    **dict.fromkeys(("JointFit", "fit_joint"), ".joint"),
     **dict.fromkeys(("DEFAULT_FREE", "FitError", "FitWarning", "ParamError", "ParamPath",
                      "Params", "PathError", "Pattern", "Problem", "State", "all_paths",
                      "make_state", "match", "select", "setup"), ".problem"),
@@ -31,9 +33,10 @@ _EXPORTS = {
 }
 
 __all__ = [
-    "Comparison", "DEFAULT_FREE", "Diagnosis", "Fit", "FitError", "FitWarning", "ParamError", "ParamPath",
+    "Comparison", "DEFAULT_FREE", "Diagnosis", "Fit", "FitError", "FitWarning", "JointFit",
+    "ParamError", "ParamPath",
     "Params", "PathError", "Pattern", "Problem", "Solution", "SolveError", "State",
-    "all_paths", "compare", "diagnose", "fit", "fit_many", "initial_values", "make_state", "match", "select", "setup",
+    "all_paths", "compare", "diagnose", "fit", "fit_joint", "fit_many", "initial_values", "make_state", "match", "select", "setup",
     "solve", "testing", "thesis_prior",
 ]
 lazy(__name__, _EXPORTS)

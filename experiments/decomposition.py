@@ -1,0 +1,217 @@
+"""The error of each material's fit, taken apart: one configuration per cause, every one judged
+on the folder's held-out views against the same target (the reference at the folder's camera
+exposure, experiments/reference_exposure.py: at most 1% of its counted values at 255).
+
+    python experiments/decomposition.py [--materials ...] [--out docs/decomposition.json]
+    python experiments/decomposition.py --tables docs/decomposition.json
+
+| configuration  | what changes from the row above it             | isolates                    |
+|----------------|------------------------------------------------|-----------------------------|
+| thesis_gain    | the thesis' constants, one gain on the rig's   | how far the hand-picked     |
+|                | lights fitted (`rig.attenuation`: it divides   | constants are               |
+|                | every rig light's ambient, diffuse, specular)  |                             |
+| preset         | ambient, diffuse, specular, shininess fitted   | the baseline fit (the       |
+|                | (Gouraud, thesis rig, display-space lighting)  | library's `pbr_` preset)    |
+| per_fragment   | lit per fragment (`shade_model = "phong"`)     | tessellation                |
+| linear         | Gouraud again, lit in linear light             | display-space lighting      |
+|                | (`framebuffer_srgb = true`; the diffuse        |                             |
+|                | materials one albedo, as the library ships)    |                             |
+| linear_inverse | and the rig's lights falling off as 1/d²       | falloff                     |
+| ceiling        | and per fragment: every GL-side cause gone     | what is left: the lobe      |
+|                |                                                | (Blinn–Phong against GGX)   |
+|                |                                                | and the texture             |
+
+Every fit runs through `calib fit`'s sweep, in this process (one sweep per configuration and
+tie), its figures read back from each fit's REPORT.json. Figures: per material, the held-out
+view's reference and the ΔE00 map of every configuration, whole and cropped to the highlight
+(docs/figures/decomposition_<material>.png).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+import tempfile
+import time
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "experiments"))
+
+import numpy as np  # noqa: E402
+import tomli_w  # noqa: E402
+
+import preset_library as lib  # noqa: E402
+from calib import DEFAULT_FREE  # noqa: E402
+from calib.results.record import now  # noqa: E402
+from calib.sweep import folder as sweep_folder  # noqa: E402
+
+FIGURES = ROOT / "docs" / "figures"
+# name: (preset_library mode, per fragment, free patterns, the library's albedo ties)
+CONFIGS = {
+    "thesis_gain": ("display", False, ["rig.attenuation"], False),
+    "preset": ("display", False, list(DEFAULT_FREE), False),
+    "per_fragment": ("display", True, list(DEFAULT_FREE), False),
+    "linear": ("linear", False, list(DEFAULT_FREE), True),
+    "linear_inverse": ("linear_inverse", False, list(DEFAULT_FREE), True),
+    "ceiling": ("linear_inverse", True, list(DEFAULT_FREE), True),
+}
+KEYS = ("delta_e_mean", "delta_e_p95", "delta_e_highlight", "rmse_255")
+
+
+def scene_file(name: str, config: str, folder: Path) -> Path:
+    """Folder `name`'s scene drawn as `config` draws it, written to `folder/<name>.toml` with
+    its targets and masks by absolute path (a sweep's scene file)."""
+    mode, per_fragment, _, _ = CONFIGS[config]
+    doc = tomllib.loads(lib.mode_text(lib.REFS / name, mode))
+    if per_fragment:
+        doc.setdefault("render", {})["shade_model"] = "phong"
+    for view in doc["views"]:
+        for key in ("target", "mask"):
+            if key in view:
+                view[key] = str((lib.REFS / name / view[key]).resolve())
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.toml"
+    path.write_text(tomli_w.dumps(doc))
+    return path
+
+
+def ties(name: str, config: str) -> list[str]:
+    tied = CONFIGS[config][3] and name in lib.ALBEDO_TIED
+    return [lib.ALBEDO] if tied else []
+
+
+def run(materials, work: Path) -> dict:
+    """{(material, config): figures} of every fit, through one sweep per config and tie."""
+    from calib.cli import main as calib_main
+
+    groups: dict = {}
+    for config in CONFIGS:
+        for name in materials:
+            groups.setdefault((config, tuple(ties(name, config))), []).append(name)
+    out = {}
+    for (config, tie), names in groups.items():
+        free = CONFIGS[config][2]
+        outdir = Path(tempfile.mkdtemp(prefix=f"{config}-", dir=work))
+        files = [scene_file(n, config, outdir.with_name(outdir.name + "-scenes")) for n in names]
+        t0 = time.perf_counter()
+        calib_main(["fit", *map(str, files), "-o", f"{outdir}/", "--quiet"]
+                   + [a for t in tie for a in ("--tie", t)]
+                   + [a for f in free for a in ("--free", f)]
+                   + (["--no-init"] if config == "thesis_gain" else []))
+        with open(outdir / "results.csv", newline="") as f:
+            seconds = {row["scene"]: float(row["seconds"]) for row in csv.DictReader(f)}
+        for name in names:
+            rep = json.loads(sweep_folder.report(outdir, name).read_text())
+            r = out[name, config] = {
+                "material": name, "config": config, "tie": list(tie), "free": free,
+                "status": rep["solver"]["status"], "steps": rep["solver"]["steps"],
+                "seconds": seconds[name],
+                "fit": {k: rep["image_errors"][k] for k in KEYS},
+                "holdout": {k: rep["holdout_errors"][k] for k in KEYS},
+                "fitted": str(sweep_folder.fitted(outdir, name)),
+                "parameters": {k: v["value"] for k, v in rep["parameters"].items()
+                               if k.startswith("rig.")}}
+            h = r["holdout"]
+            print(f"  {name:18s} {config:15s} {r['seconds']:6.1f} s  {r['status']}, "
+                  f"{r['steps']} steps  held out ΔE00 {h['delta_e_mean']:.2f} (highlight "
+                  f"{h['delta_e_highlight']:.2f})", flush=True)
+    return out
+
+
+def figure(name: str, results: dict, path: Path) -> None:
+    """The held-out view's reference and each configuration's ΔE00 map, whole and cropped
+    around the reference's highlight."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from calib.problem.params import make_state
+    from calib.problem.targets import load_target
+    from calib.results.errors import delta_e
+    from calib.results.images import view_image
+    from model import load_scene, to_uint8
+    from reference_study import brightest_crop
+
+    first = load_scene(results[name, "preset"]["fitted"])
+    view = next(i for i, v in enumerate(first.views) if v.holdout)
+    target = load_target(first, view)
+    shown = target.display(float(first.views[view].exposure))
+    crop = brightest_crop(shown, target.counted)
+    maps = {}
+    for config in CONFIGS:
+        if not Path(results[name, config]["fitted"]).is_file():    # that fit failed
+            continue
+        scene = load_scene(results[name, config]["fitted"])
+        image, _ = view_image(scene, view, make_state(scene))
+        de = np.full(target.counted.shape, np.nan)
+        de[target.counted] = delta_e(to_uint8(image)[target.counted] / 255.0,
+                                     shown[target.counted])
+        maps[config] = de
+    vmax = max(10.0, float(np.nanpercentile(maps["preset"], 99)))
+    n = len(maps) + 1
+    fig, axes = plt.subplots(2, n, figsize=(2.2 * n, 4.8))
+    for row, cut in enumerate((np.s_[:, :], crop)):
+        axes[row, 0].imshow(np.clip(shown[cut], 0, 1), interpolation="nearest")
+        axes[row, 0].set_title("reference" + (", highlight" if row else ""), fontsize=8)
+        for ax, (config, de) in zip(axes[row, 1:], maps.items()):
+            im = ax.imshow(de[cut], cmap="magma", vmin=0, vmax=vmax, interpolation="nearest")
+            h = results[name, config]["holdout"]
+            ax.set_title(f"{config}\n{h['delta_e_mean']:.2f} / {h['delta_e_highlight']:.2f}"
+                         if row == 0 else config, fontsize=8)
+    for ax in axes.ravel():
+        ax.axis("off")
+    fig.colorbar(im, ax=axes[:, 1:].ravel().tolist(), fraction=0.02, label="ΔE00")
+    fig.suptitle(f"{name}, held-out view {view}: ΔE00 per configuration (titles: held-out "
+                 "mean / highlight over both held-out views)", fontsize=9)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def markdown(res: dict) -> str:
+    rows = res["results"]
+    mats = list(dict.fromkeys(r["material"] for r in rows))
+    at = {(r["material"], r["config"]): r for r in rows}
+    lines = []
+    for key, title in (("delta_e_mean", "mean"), ("delta_e_highlight", "highlight")):
+        lines += [f"Held-out ΔE00, {title}:", "",
+                  "| material | " + " | ".join(CONFIGS) + " |",
+                  "|---|" + "---:|" * len(CONFIGS)]
+        for m in mats:
+            lines.append(f"| {m} | " + " | ".join(f"{at[m, c]['holdout'][key]:.2f}"
+                                                 for c in CONFIGS) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--materials", nargs="+", default=list(lib.MATERIALS))
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "decomposition.json")
+    ap.add_argument("--tables", type=Path, metavar="JSON")
+    a = ap.parse_args(argv)
+    if a.tables:
+        print(markdown(json.loads(a.tables.read_text())))
+        return 0
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as work:
+        results = run(a.materials, Path(work))
+        for name in a.materials:
+            figure(name, results, FIGURES / f"decomposition_{name}.png")
+        seconds = time.perf_counter() - t0
+        rows = [{k: v for k, v in r.items() if k != "fitted"} for r in results.values()]
+    a.out.write_text(json.dumps({"command": "python experiments/decomposition.py",
+                                 "date": now(), "seconds": seconds, "results": rows},
+                                indent=1) + "\n")
+    print(markdown(json.loads(a.out.read_text())))
+    print(f"{len(results)} fits in {seconds:.0f} s; wrote {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
