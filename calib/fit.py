@@ -61,8 +61,29 @@ def degenerate(problem: Problem, state: State, images) -> str | None:
     return None
 
 
+class Solved:
+    """What a finished fit reads off its `solution`: values, state, success."""
+
+    __slots__ = ()
+
+    @property
+    def values(self) -> np.ndarray:
+        """(n,) the fitted physical values, named by `diagnosis.labels`."""
+        return self.solution.values
+
+    @property
+    def state(self) -> State:
+        """The fitted State (lighting, rig, views) with `values` in place."""
+        return self.solution.state
+
+    @property
+    def success(self) -> bool:
+        """Whether the solve converged to a fit (solution.success; False with a failure)."""
+        return self.solution.success
+
+
 @dataclass(slots=True)
-class Fit:
+class Fit(Solved):
     """A finished fit, as `fit` returns it (docs/api.md).
 
     Fields:
@@ -112,20 +133,6 @@ class Fit:
         """The scene fitted (problem.scene), at its start values."""
         return self.problem.scene
 
-    @property
-    def values(self) -> np.ndarray:
-        """(n,) the fitted physical values, named by `diagnosis.labels`."""
-        return self.solution.values
-
-    @property
-    def state(self) -> State:
-        """The fitted State (lighting, rig, views) with `values` in place."""
-        return self.solution.state
-
-    @property
-    def success(self) -> bool:
-        """Whether the solve converged to a fit (solution.success; False with a failure)."""
-        return self.solution.success
 
 
 def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,

@@ -189,6 +189,25 @@ def markdown(res: dict) -> str:
     return "\n".join(lines)
 
 
+def summary_markdown(res: dict, rig: dict | None) -> str:
+    """The summary per material, mean / highlight held-out ΔE00: thesis' constants (rig
+    gain), preset, per-fragment ceiling, linear-light preset, fitted rig (docs/joint_rig.json,
+    display mode), and the share of the target's counted display values at 255."""
+    index = json.loads((lib.REFS / "references.json").read_text())["folders"]
+    at = {(r["material"], r["config"]): r["holdout"] for r in res["results"]}
+    fitted = {} if rig is None else next(
+        (r["folders"] for r in rig["results"] if r["mode"] == "display"), {})
+    both = lambda h: f"{h['delta_e_mean']:.2f} / {h['delta_e_highlight']:.2f}"
+    lines = ["| material | thesis (rig gain) | preset | per-fragment | linear light | "
+             "fitted rig | at 255 |", "|---|---:|---:|---:|---:|---:|---:|"]
+    for m in dict.fromkeys(r["material"] for r in res["results"]):
+        cells = [both(at[m, c]) for c in ("thesis_gain", "preset", "per_fragment", "linear")]
+        cells.append(both(fitted[m]["joint"]) if m in fitted else "")
+        lines.append(f"| {m} | " + " | ".join(cells) +
+                     f" | {index[m]['clipped_display_fraction']:.1%} |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--materials", nargs="+", default=list(lib.MATERIALS))
@@ -196,7 +215,10 @@ def main(argv=None) -> int:
     ap.add_argument("--tables", type=Path, metavar="JSON")
     a = ap.parse_args(argv)
     if a.tables:
-        print(markdown(json.loads(a.tables.read_text())))
+        res = json.loads(a.tables.read_text())
+        rig = ROOT / "docs" / "joint_rig.json"
+        print(summary_markdown(res, json.loads(rig.read_text()) if rig.exists() else None))
+        print("\n" + markdown(res))
         return 0
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as work:

@@ -1,16 +1,18 @@
 """The thesis rig fitted too: its placement factors (1.05, 1.05, 0.85) fitted jointly with every
 material's constants over the six material reference folders at once (calib.joint), against
-the thesis rig with each folder fitted alone (the preset library's fits), on the folders'
-held-out views, in the display mode (as the thesis' renderer lights) and in linear light
-(GL_FRAMEBUFFER_SRGB, the diffuse materials one albedo as the library ships them).
+the thesis rig with each folder fitted alone (the preset library's fits, read from
+docs/preset_library.json: the same scenes and options), on the folders' held-out views. In
+the display mode (the thesis' renderer) and in linear light (GL_FRAMEBUFFER_SRGB, the diffuse
+materials one albedo as the library ships them).
 
     python experiments/joint_rig.py [--modes display linear] [--out docs/joint_rig.json]
+    python experiments/joint_rig.py --presets docs/joint_rig.json   # only write the presets
 
-What the images can fix of the rig: its placement, which moves each light's highlight and
-shading; not its colors or its attenuation, which trade with every material's colors (a gauge:
-the diagnosis reports it where they are freed, e.g. `--extra rig.diffuse`). Figures per folder:
-held-out mean ΔE00 and highlight ΔE00 (the reference's brightest 5% of counted pixels), alone
-and joint; the fitted factors with their 95% intervals.
+Writes the fitted rigs and the materials fitted with them as presets (model/presets_rig.toml):
+`[rig] preset = "pbr_fitted"` with `pbr_fitted_<material>` for the thesis' renderer, and
+`pbr_linear_fitted` with `pbr_linear_fitted_<material>` for framebuffer_srgb. The rig's
+colors and attenuation stay the thesis': the images cannot fix them beside the materials'
+colors (they trade: a gauge), only where the lights stand.
 """
 
 from __future__ import annotations
@@ -29,56 +31,103 @@ sys.path.insert(0, str(ROOT / "experiments"))
 
 import preset_library as lib  # noqa: E402
 
-from calib import DEFAULT_FREE, fit  # noqa: E402
+from calib import DEFAULT_FREE  # noqa: E402
 from calib.joint import fit_joint  # noqa: E402
 from calib.results.errors import summary  # noqa: E402
+from calib.results.record import now  # noqa: E402
+from calib.tables.export import toml_text  # noqa: E402
+from calib.tables.numbers import f32_float  # noqa: E402
+from model import presets  # noqa: E402
 
+COMMAND = "python experiments/joint_rig.py"
+PRESETS = ROOT / "model" / "presets_rig.toml"
+LIBRARY = ROOT / "docs" / "preset_library.json"
 RIG = ["rig.factors"]
+NAMES = {"display": "pbr_fitted", "linear": "pbr_linear_fitted"}
+KEYS = ("delta_e_mean", "delta_e_p95", "delta_e_highlight")
 
 
 def _ties(mode: str) -> list[str]:
-    return [f"materials.{n}.{{ambient,diffuse}}" for n in lib.ALBEDO_TIED] if mode != "display" \
-        else []
+    """The library's ties, per material: one albedo for the diffuse ones in linear light."""
+    return [f"materials.{n}.{{ambient,diffuse}}" for n in lib.ALBEDO_TIED
+            if lib.ties(n, mode)]
 
 
-def _held(result) -> dict:
-    s = summary(list(result.holdout.values()))
-    return {"delta_e_mean": s["delta_e_mean"], "delta_e_highlight": s["delta_e_highlight"]}
+def _alone(mode: str) -> dict:
+    """{folder: held-out errors} of the library's fits (thesis rig, each folder alone)."""
+    rows = json.loads(LIBRARY.read_text())["folders"]
+    return {r["folder"]: {"status": r["status"], **{k: r["holdout_errors"][k] for k in KEYS}}
+            for r in rows if r["mode"] == mode and r["folder"] in lib.MATERIALS}
 
 
-def study(mode: str, extra: list[str]) -> dict:
+def study(mode: str) -> dict:
     scenes = [lib.mode_scene(lib.REFS / n, mode) for n in lib.MATERIALS]
-    alone, t0 = {}, time.time()
-    for name, scene in zip(lib.MATERIALS, scenes):
-        r = fit(scene, DEFAULT_FREE, lib.ties(name, mode))
-        alone[name] = {"status": r.solution.status, **_held(r)}
-    t_alone = time.time() - t0
-    t0 = time.time()
-    joint = fit_joint(scenes, list(DEFAULT_FREE) + RIG + extra, _ties(mode))
-    t_joint = time.time() - t0
+    t0 = time.perf_counter()
+    joint = fit_joint(scenes, list(DEFAULT_FREE) + RIG, _ties(mode))
+    seconds = time.perf_counter() - t0
     d = joint.diagnosis
     rig = {}
     for g, s in joint.problem.params.slices():
         if g.label.startswith("rig."):
-            rig[g.label] = {"value": joint.values[s].tolist(), "stderr": d.stderr[s].tolist(),
-                            "ci_low": d.ci_low[s].tolist(), "ci_high": d.ci_high[s].tolist(),
-                            "identified": d.identified[s].tolist()}
-    per = {name: {"alone": alone[name], "joint": _held(part)}
-           for name, part in zip(lib.MATERIALS, joint.parts)}
-    pooled = lambda fits: summary([e for f in fits for e in f.holdout.values()])
-    return {"mode": mode, "free": list(DEFAULT_FREE) + RIG + extra, "tie": _ties(mode),
-            "status": joint.solution.status, "steps": joint.solution.steps,
-            "seconds": {"alone": t_alone, "joint": t_joint}, "rig": rig,
+            rig[g.label] = {k: getattr(d, k)[s].tolist() for k in ("stderr", "ci_low",
+                                                                   "ci_high", "identified")}
+            rig[g.label]["value"] = joint.values[s].tolist()
+    alone = _alone(mode)
+    folders = {}
+    for name, part in zip(lib.MATERIALS, joint.parts):
+        held = summary(list(part.holdout.values()))
+        folders[name] = {"alone": alone[name], "joint": {k: held[k] for k in KEYS},
+                         "material": lib._material(part.state.lighting.materials[name])}
+    fitted_rig = joint.state.rig
+    pooled = summary([e for p in joint.parts for e in p.holdout.values()])
+    return {"mode": mode, "free": list(DEFAULT_FREE) + RIG, "tie": _ties(mode),
+            "status": joint.solution.status, "steps": joint.solution.steps, "seconds": seconds,
+            "rig": rig, "rig_values": {f: [f32_float(x) for x in np.asarray(
+                getattr(fitted_rig, f)).reshape(-1)] for f in ("ambient", "diffuse", "specular",
+                                                                "factors")},
             "unidentified": [[n for n, _ in g["combination"]] for g in d.unidentified],
-            "folders": per,
-            "overall": {"joint": {k: pooled(joint.parts)[k] for k in ("delta_e_mean",
-                                                                     "delta_e_highlight")}}}
+            "folders": folders, "overall": {"joint": {k: pooled[k] for k in KEYS}}}
+
+
+def write_presets(results: list) -> None:
+    """model/presets_rig.toml: per mode its fitted rig and the materials fitted with it."""
+    rigs, materials = {}, {}
+    for res in results:
+        if res["status"] != "successful":
+            continue
+        name, linear = NAMES[res["mode"]], res["mode"] == "linear"
+        fitted_to = ("the six material reference folders (examples/references) at once, "
+                     "every material's ambient, diffuse, specular and shininess and the rig's "
+                     "placement factors free; the thesis rig's colors and attenuation rule, "
+                     "its light model and tessellation, Gouraud shading"
+                     + ("; " + lib.LINEAR_FITTED_TO if linear else "")
+                     + ("; the diffuse materials' ambient tied to their diffuse"
+                        if res["tie"] else ""))
+        factors = res["rig"]["rig.factors"]
+        rigs[name] = {**res["rig_values"], "view_scale": 1.0,
+                      "provenance": {"fitted_to": fitted_to, "framebuffer_srgb": linear,
+                                     "materials": [f"{name}_{m}" for m in res["folders"]],
+                                     "command": COMMAND, "date": now()},
+                      "uncertainty": {"factors": {k: factors[k] for k in
+                                                  ("stderr", "ci_low", "ci_high",
+                                                   "identified")}}}
+        for m, r in res["folders"].items():
+            materials[f"{name}_{m}"] = {**r["material"], "provenance": {
+                "reference": f"examples/references/{m}", "rig": name, "fitted_to": fitted_to,
+                "framebuffer_srgb": linear,
+                "delta_e_held_out_views": round(r["joint"]["delta_e_mean"], 3),
+                "command": COMMAND, "date": now()}}
+    text = ("# Rigs fitted with the materials of the reference folders (examples/references),\n"
+            f"# and those materials, by `{COMMAND}`: regenerate, do not edit.\n"
+            "# docs/references.md, \"The rig fitted too\", explains them.\n")
+    PRESETS.write_text(text + toml_text({"rigs": rigs, "materials": materials}))
+    presets.reload()
 
 
 def table(res: dict) -> str:
     lines = [f"mode {res['mode']}: joint {res['status']} in {res['steps']} steps, "
-             f"{res['seconds']['joint']:.0f} s (alone {res['seconds']['alone']:.0f} s)",
-             "| folder | alone: mean | alone: highlight | joint: mean | joint: highlight |",
+             f"{res['seconds']:.0f} s",
+             "| folder | thesis rig: mean | highlight | fitted rig: mean | highlight |",
              "|---|---:|---:|---:|---:|"]
     for name, r in res["folders"].items():
         a, j = r["alone"], r["joint"]
@@ -93,17 +142,23 @@ def table(res: dict) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--modes", nargs="+", default=["display", "linear"])
-    ap.add_argument("--extra", nargs="*", default=[], help="more rig paths to free")
+    ap.add_argument("--modes", nargs="+", default=["display", "linear"], choices=list(NAMES))
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "joint_rig.json")
+    ap.add_argument("--presets", type=Path, metavar="JSON",
+                    help="only write model/presets_rig.toml from a JSON this script wrote")
     args = ap.parse_args()
+    if args.presets:
+        write_presets(json.loads(args.presets.read_text())["results"])
+        return
     out = []
     for mode in args.modes:
-        res = study(mode, args.extra)
+        res = study(mode)
         print(table(res), flush=True)
         out.append(res)
-    args.out.write_text(json.dumps({"command": "python experiments/joint_rig.py",
-                                    "results": out}, indent=1) + "\n")
+    args.out.write_text(json.dumps({"command": COMMAND, "date": now(), "results": out},
+                                   indent=1) + "\n")
+    write_presets(out)
+    print(f"wrote {args.out} and {PRESETS.relative_to(ROOT)}")
 
 
 if __name__ == "__main__":

@@ -2,7 +2,9 @@
 exactly as its C code sets them) and the library fitted to physically based references
 (`presets_measured.toml`, written by experiments/preset_library.py: `pbr_<material>` for the
 thesis' renderer, `pbr_linear_<material>` for `[render] framebuffer_srgb = true`, which their
-provenance states as `framebuffer_srgb`).
+provenance states as `framebuffer_srgb`), and the rigs fitted with those materials
+(`presets_rig.toml`, experiments/joint_rig.py: rig `pbr_fitted` with its materials
+`pbr_fitted_<material>`, `pbr_linear_fitted` with `pbr_linear_fitted_<material>`).
 
     preset("materials", "steel")   -> {"ambient": [...], ..., "shininess": 80.0}
     preset_names("materials")      -> ("masonry", "concrete", "aluminum", "wood", "steel", ...)
@@ -19,7 +21,7 @@ from functools import cache
 from pathlib import Path
 
 HERE = Path(__file__).parent
-PRESET_FILES = (HERE / "presets.toml", HERE / "presets_measured.toml")
+PRESET_FILES = (HERE / "presets.toml", HERE / "presets_measured.toml", HERE / "presets_rig.toml")
 KINDS = ("materials", "rigs", "light_models")
 META = ("provenance", "uncertainty")  # what a measured preset holds beside its values
 

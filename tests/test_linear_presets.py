@@ -20,7 +20,9 @@ from model.presets import PRESET_FILES, preset_entry, preset_names
 ROOT = Path(__file__).resolve().parents[1]
 PRESETS = PRESET_FILES[1]                                  # model/presets_measured.toml
 HEADER, HEADER_LINEAR = (ROOT / "examples" / f"presets_measured{s}.h" for s in ("", "_linear"))
-LINEAR = tuple(n for n in preset_names() if n.startswith("pbr_linear_"))
+# the library's (the materials fitted with a fitted rig are model/presets_rig.toml's)
+LIBRARY = tuple(n for n in preset_names() if preset_entry("materials", n)["file"] == PRESETS.name)
+LINEAR = tuple(n for n in LIBRARY if n.startswith("pbr_linear_"))
 VALUES = ("ambient", "diffuse", "specular", "emission", "shininess")
 
 
@@ -47,7 +49,7 @@ def _scene_file(tmp_path, name: str, srgb: bool) -> Path:
 
 
 def test_each_material_has_a_linear_preset_fitted_for_framebuffer_srgb():
-    display = [n for n in preset_names() if n.startswith("pbr_") and n not in LINEAR]
+    display = [n for n in LIBRARY if n.startswith("pbr_") and n not in LINEAR]
     assert len(LINEAR) == 6 and sorted(n.replace("linear_", "") for n in LINEAR) == sorted(display)
     raw = _raw()
     for name in LINEAR:

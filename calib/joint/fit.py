@@ -23,7 +23,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from ..fit import Fit, degenerate, fit_options, holdout_errors, start_of
+from ..fit import Fit, Solved, degenerate, fit_options, holdout_errors, start_of
 from ..problem.params import DEFAULT_FREE, select
 from ..problem.problem import (Problem, check_exposed, generic_flags, prepare_views,
                                reduction)
@@ -39,7 +39,7 @@ from .merge import Merged, merge, part_params, part_state
 
 
 @dataclass(slots=True)
-class JointFit:
+class JointFit(Solved):
     """A finished joint fit: `merged` (the files, their joint State, where each file's views
     start), problem, solution, start, diagnosis, images, outliers, notes, failure, options as
     a calib.Fit has them for the joint vector, and `parts`: per file, its calib.Fit."""
@@ -55,18 +55,6 @@ class JointFit:
     failure: str | None = None
     options: dict = field(default_factory=dict)
     parts: tuple = ()
-
-    @property
-    def values(self) -> np.ndarray:
-        return self.solution.values
-
-    @property
-    def state(self):
-        return self.solution.state
-
-    @property
-    def success(self) -> bool:
-        return self.solution.success
 
 
 def setup_joint(scenes, free, tie=(), loss: str = "rgb", reduce: bool | None = None,
