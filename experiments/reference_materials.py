@@ -2,9 +2,14 @@
 
 `MATERIALS` is data (written into references.json as is); `bsdf` turns an entry into a
 Mitsuba BSDF; textures are (512, 512, 3) float64 linear albedo, rows along v, columns along u.
+Each textured material of `TWINNED` has an untextured twin, `material(NAME + PLAIN)`: the
+same coat, its diffuse albedo one constant, the mean of the texture as `albedo_texture`
+makes it (computed when first asked for, not stored).
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 
@@ -92,7 +97,7 @@ def periodic_noise(rng, size: int, band_u: float, band_v: float) -> np.ndarray:
 def wood_albedo(size: int = 512, seed: int = 1997) -> np.ndarray:
     """(size, size, 3) SYNTHETIC lacquered-wood albedo, tileable, grain along u: 14 growth rings
     per tile (dark latewood lines, bent by low-frequency noise) and fine fibre streaks.
-    Mean linear albedo about (0.31, 0.18, 0.08), an oak-like brown."""
+    Mean linear albedo about (0.33, 0.19, 0.09), an oak-like brown."""
     rng = np.random.default_rng(seed)
     v, u = np.meshgrid(np.arange(size) / size, np.arange(size) / size, indexing="ij")
     bend = 0.035 * np.sin(2 * np.pi * (u + 0.3 * v)) + 0.02 * periodic_noise(rng, size, 3, 3)
@@ -127,16 +132,55 @@ def albedo_texture(spec: dict, footprint_m: float = 0.0) -> np.ndarray:
     return tex
 
 
-def bsdf(mi, name: str, footprint_m: float = 0.0):
-    """The Mitsuba BSDF of MATERIALS[name], its texture prefiltered for pixels of
-    `footprint_m` meters (albedo_texture); textures repeat by mirroring (no seams)."""
+# ----------------------------------------------------------------------------- twins
+TWINNED = ("masonry", "concrete", "wood")
+"""The textured materials that have an untextured twin."""
+PLAIN = "_plain"
+"""A twin's name: its textured original's + PLAIN."""
+TWINS = tuple(name + PLAIN for name in TWINNED)
+
+
+def texture_mean(name: str) -> list[float]:
+    """The mean linear albedo (R, G, B) of textured material `name`'s texture as
+    albedo_texture makes it (unfiltered: the prefilter keeps the mean), rounded to 1e-6."""
+    tex = albedo_texture(MATERIALS[name]["albedo"])
+    return [round(float(c), 6) for c in tex.mean(axis=(0, 1))]
+
+
+@functools.cache
+def plain_twin(name: str) -> dict:
+    """The untextured twin of textured material `name`: its entry with the albedo texture
+    replaced by one constant, the texture's mean (texture_mean), and a source saying so."""
     m = MATERIALS[name]
+    mean = texture_mean(name)
+    return {**{k: v for k, v in m.items() if k not in ("albedo", "sources")},
+            "albedo": dict(constant=mean, twin_of=name),
+            "sources": [f"untextured twin of {name!r}: its coat ({m['plugin']}, alpha "
+                        f"{m['alpha']}, int_ior {m['int_ior']}) with one constant diffuse "
+                        f"albedo, the mean of its texture as reference_materials."
+                        f"albedo_texture makes it: linear RGB {mean}", *m["sources"]]}
+
+
+def material(name: str) -> dict:
+    """The entry of a reference material: MATERIALS[name], or the twin of a TWINNED one."""
+    if name in TWINS:
+        return plain_twin(name.removesuffix(PLAIN))
+    return MATERIALS[name]
+
+
+def bsdf(mi, name: str, footprint_m: float = 0.0):
+    """The Mitsuba BSDF of material(name), its texture prefiltered for pixels of
+    `footprint_m` meters (albedo_texture); textures repeat by mirroring (no seams); a
+    twin's constant albedo is an rgb reflectance (linear, as the raw bitmaps are)."""
+    m = material(name)
     d = {k: v for k, v in m.items() if k not in ("plugin", "albedo", "sources")}
     d["type"] = m["plugin"]
     for key in ("eta", "k"):
         if key in d:
             d[key] = {"type": "rgb", "value": d[key]}
-    if "albedo" in m:
+    if "constant" in m.get("albedo", {}):
+        d["diffuse_reflectance"] = {"type": "rgb", "value": m["albedo"]["constant"]}
+    elif "albedo" in m:
         d["diffuse_reflectance"] = {"type": "bitmap", "raw": True, "wrap_mode": "mirror",
                                     "filter_type": "bilinear",
                                     "bitmap": mi.Bitmap(albedo_texture(m["albedo"],
@@ -147,4 +191,4 @@ def bsdf(mi, name: str, footprint_m: float = 0.0):
 
 def tile_of(name: str) -> float:
     """World-space size (meters) of one texture tile of material `name` (1 if untextured)."""
-    return MATERIALS[name].get("albedo", {}).get("tile_m", 1.0)
+    return material(name).get("albedo", {}).get("tile_m", 1.0)

@@ -8,6 +8,8 @@
 Folders: six materials (masonry, concrete, aluminum_polished, aluminum_brushed, wood, steel)
 on one geometry, a sphere, a box and a cylinder standing apart, seen by the same six cameras
 (4 fitted, 2 held out); and the thesis' `building` and `frame` structures, six views each.
+The untextured twins masonry_plain, concrete_plain, wood_plain are those textured folders
+but for the albedo: one constant, the texture's mean (reference_materials.plain_twin).
 Direct illumination only (Mitsuba's `direct` integrator: OpenGL has no interreflection)
 from point lights at the thesis rig's five positions and a constant environment standing in
 for GL's ambient (experiments/mitsuba_scene.py says how they are scaled).
@@ -83,6 +85,10 @@ FOLDERS["frame"] = dict(kind="structure", shape="frame", center=[0.0, 3.5, 0.0],
                         distance=50.0, near=0.5, far=200.0, views=STRUCTURE_VIEWS,
                         materials={"steel": "steel", "concrete": "concrete", "wood": "wood",
                                    "aluminum": "aluminum_polished", "masonry": "masonry"})
+# A twin is its textured trio folder in every respect (GL material and preset included) but
+# for the reference material, the untextured twin of the original's.
+FOLDERS.update({name + rm.PLAIN: dict(FOLDERS[name], materials={name: name + rm.PLAIN},
+                                      twin_of=name) for name in rm.TWINNED})
 ENCODING = ("viewN.png = round(65535 min(L / storage_scale, 1)), 16-bit RGB, linear; the "
             "views' exposure = storage_scale x camera_exposure; viewN_srgb.png = round(255 "
             "sRGB(min(view_exposure x viewN.png / 65535, 1)))")
@@ -162,7 +168,8 @@ def scene_toml(name: str, size: int, exposure: float, lighting: list[str] = RIG_
         if "params" in obj:
             lines.append(f"params = {_toml(obj['params'])}")
         if f["kind"] == "trio":
-            lines += [f"material = {_toml(name)}", f"translate = {_toml(obj['translate'])}"]
+            lines += [f"material = {_toml(next(iter(f['materials'])))}",
+                      f"translate = {_toml(obj['translate'])}"]
         lines.append("")
     for i, v in enumerate(views):
         lines += ["[[views]]", f"eye = {_toml(v['eye'])}", f"center = {_toml(v['center'])}",
@@ -344,13 +351,15 @@ def run_folder(mi, name: str, out: Path, size: int, spp: int, seed: int) -> dict
                   flush=True)
     values = np.concatenate([r["rgb"][c].ravel() for r, c in rendered])
     scale = exposure_for(values)
+    twin = FOLDERS[name].get("twin_of")
+    twin = dict(twin_of=twin, albedo=rm.plain_twin(twin)["albedo"]["constant"]) if twin else {}
     for e, s in zip(entries, write_folder(mi, out / name, rendered, scale)):
         e.update(s)
     return rx.expose_written(out / name, dict(
-                kind=FOLDERS[name]["kind"], storage_scale=scale,
+                kind=FOLDERS[name]["kind"], **twin, storage_scale=scale,
                 clipped_fraction=float(np.mean(values > scale)),
                 materials={gl: dict(reference=ref, gl_preset=GL_PRESET.get(gl, gl),
-                                    **rm.MATERIALS[ref]) for gl, ref in
+                                    **rm.material(ref)) for gl, ref in
                            FOLDERS[name]["materials"].items()},
                 scene_build_seconds=round(build, 2),
                 seconds=round(time.perf_counter() - t0, 1), views=entries),
