@@ -21,6 +21,10 @@ exposure, experiments/reference_exposure.py: at most 1% of its counted values at
 |                |                                                | (Blinn–Phong against GGX)   |
 |                |                                                | and the texture             |
 
+The untextured twins of the textured folders (`masonry_plain`, `concrete_plain`,
+`wood_plain`: the material's mean albedo everywhere, experiments/references.py) run the same
+configurations: a textured material's gap to its twin is what its texture costs.
+
 Every fit runs through `calib fit`'s sweep, in this process (one sweep per configuration and
 tie), its figures read back from each fit's REPORT.json. Figures: per material, the held-out
 view's reference and the ΔE00 map of every configuration, whole and cropped to the highlight
@@ -61,6 +65,8 @@ CONFIGS = {
     "ceiling": ("linear_inverse", True, list(DEFAULT_FREE), True),
 }
 KEYS = ("delta_e_mean", "delta_e_p95", "delta_e_highlight", "rmse_255")
+TWIN = "_plain"   # the untextured twin of a textured folder: its mean albedo everywhere
+TWINS = tuple(n + TWIN for n in lib.ALBEDO_TIED)
 
 
 def scene_file(name: str, config: str, folder: Path) -> Path:
@@ -81,7 +87,9 @@ def scene_file(name: str, config: str, folder: Path) -> Path:
 
 
 def ties(name: str, config: str) -> list[str]:
-    tied = CONFIGS[config][3] and name in lib.ALBEDO_TIED
+    """The library's ties: one albedo for a diffuse material (or its untextured twin,
+    `<material>_plain`) in linear light."""
+    tied = CONFIGS[config][3] and name.removesuffix(TWIN) in lib.ALBEDO_TIED
     return [lib.ALBEDO] if tied else []
 
 
@@ -210,7 +218,9 @@ def summary_markdown(res: dict, rig: dict | None) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--materials", nargs="+", default=list(lib.MATERIALS))
+    ap.add_argument("--materials", nargs="+", default=list(lib.MATERIALS + TWINS),
+                    help="reference folders (default: the six materials and the untextured "
+                         "twins of the textured ones); rows of others in --out are kept")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "decomposition.json")
     ap.add_argument("--tables", type=Path, metavar="JSON")
     a = ap.parse_args(argv)
@@ -227,6 +237,9 @@ def main(argv=None) -> int:
             figure(name, results, FIGURES / f"decomposition_{name}.png")
         seconds = time.perf_counter() - t0
         rows = [{k: v for k, v in r.items() if k != "fitted"} for r in results.values()]
+    if a.out.exists():      # the rows of folders not fitted this time are kept
+        rows = [r for r in json.loads(a.out.read_text())["results"]
+                if r["material"] not in a.materials] + rows
     a.out.write_text(json.dumps({"command": "python experiments/decomposition.py",
                                  "date": now(), "seconds": seconds, "results": rows},
                                 indent=1) + "\n")

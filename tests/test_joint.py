@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import tomli_w
 
+from calib.check.rerun import CheckError, fit_options
 from calib.joint import JointError, fit_joint, setup_joint
 from calib.problem.params import make_state
 from calib.tables.io import read_image, write_png
@@ -129,6 +130,9 @@ def test_cli_joint_writes_each_file_and_the_joint_record(files, tmp_path):
     for name, path in (("brick", files[0]), ("metal", files[1])):
         part = json.loads((out / f"{name}.report.json").read_text())
         assert part["joint"]["scenes"] == rep["scenes"]
+        # a regression check cannot repeat one file's part alone: it says so
+        with pytest.raises(CheckError, match="part of a joint fit"):
+            fit_options(part["options"], out / f"{name}.fitted.toml")
         fitted = load_scene(out / f"{name}.fitted.toml")
         target = load_scene(path).views[0].target
         shown = np.round(255 * read_image(target, fitted.width, fitted.height).rgb)

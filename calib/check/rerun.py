@@ -47,6 +47,10 @@ def fit_options(options: dict | None, golden) -> dict:
     if options.get("prior") == "state" or options.get("start") == "values":
         raise CheckError(f"{golden}: fitted with a prior or start values given in Python; "
                          "calib check can repeat only fits the command line can run")
+    if options.get("joint"):
+        raise CheckError(f"{golden}: one file's part of a joint fit (with "
+                         f"{', '.join(options['joint'])}); a re-fit of one file alone is "
+                         "another fit. Repeat the joint: calib fit FILES... --joint -o OUTDIR/")
     if options.get("targets") == "given":
         _warn(f"{golden} was fitted to targets given apart from the scene; the re-fit uses "
               "the scene's own targets")
