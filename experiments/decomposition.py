@@ -106,7 +106,6 @@ def run(materials, work: Path) -> dict:
         free = CONFIGS[config][2]
         outdir = Path(tempfile.mkdtemp(prefix=f"{config}-", dir=work))
         files = [scene_file(n, config, outdir.with_name(outdir.name + "-scenes")) for n in names]
-        t0 = time.perf_counter()
         calib_main(["fit", *map(str, files), "-o", f"{outdir}/", "--quiet"]
                    + [a for t in tie for a in ("--tie", t)]
                    + [a for f in free for a in ("--free", f)]

@@ -8,11 +8,15 @@ materials one albedo as the library ships them).
     python experiments/joint_rig.py [--modes display linear] [--out docs/joint_rig.json]
     python experiments/joint_rig.py --presets docs/joint_rig.json   # only write the presets
 
-Writes the fitted rigs and the materials fitted with them as presets (model/presets_rig.toml):
+Two variants per mode: the rig's placement alone, and its placement and specular color
+(under the thesis' specular of 0.3 every metal's fit ends at a specular of 1: the rig caps
+their highlights). The second is written as presets (model/presets_rig.toml):
 `[rig] preset = "pbr_fitted"` with `pbr_fitted_<material>` for the thesis' renderer, and
 `pbr_linear_fitted` with `pbr_linear_fitted_<material>` for framebuffer_srgb. The rig's
-colors and attenuation stay the thesis': the images cannot fix them beside the materials'
-colors (they trade: a gauge), only where the lights stand.
+ambient, diffuse and attenuation stay the thesis': beside the materials' colors the images
+fix only products of a light's color and a material's (a gauge). So does the specular; the
+fit sets its scale where the bound on the materials' specular binds, and the diagnosis
+reports the combination it cannot fix.
 """
 
 from __future__ import annotations
@@ -42,7 +46,11 @@ from model import presets  # noqa: E402
 COMMAND = "python experiments/joint_rig.py"
 PRESETS = ROOT / "model" / "presets_rig.toml"
 LIBRARY = ROOT / "docs" / "preset_library.json"
-RIG = ["rig.factors"]
+# what of the rig is fitted: where the lights stand, and with it their specular color (the
+# metals' fits end at a specular of 1 under the thesis' 0.3: the rig's specular caps their
+# highlights). The last variant is the one shipped.
+VARIANTS = {"placement": ["rig.factors"], "placement_specular": ["rig.factors", "rig.specular"]}
+SHIPPED = "placement_specular"
 NAMES = {"display": "pbr_fitted", "linear": "pbr_linear_fitted"}
 KEYS = ("delta_e_mean", "delta_e_p95", "delta_e_highlight")
 
@@ -60,10 +68,11 @@ def _alone(mode: str) -> dict:
             for r in rows if r["mode"] == mode and r["folder"] in lib.MATERIALS}
 
 
-def study(mode: str) -> dict:
+def study(mode: str, variant: str) -> dict:
     scenes = [lib.mode_scene(lib.REFS / n, mode) for n in lib.MATERIALS]
+    rig_free = VARIANTS[variant]
     t0 = time.perf_counter()
-    joint = fit_joint(scenes, list(DEFAULT_FREE) + RIG, _ties(mode))
+    joint = fit_joint(scenes, list(DEFAULT_FREE) + rig_free, _ties(mode))
     seconds = time.perf_counter() - t0
     d = joint.diagnosis
     rig = {}
@@ -80,7 +89,8 @@ def study(mode: str) -> dict:
                          "material": lib._material(part.state.lighting.materials[name])}
     fitted_rig = joint.state.rig
     pooled = summary([e for p in joint.parts for e in p.holdout.values()])
-    return {"mode": mode, "free": list(DEFAULT_FREE) + RIG, "tie": _ties(mode),
+    return {"mode": mode, "variant": variant, "free": list(DEFAULT_FREE) + rig_free,
+            "tie": _ties(mode),
             "status": joint.solution.status, "steps": joint.solution.steps, "seconds": seconds,
             "rig": rig, "rig_values": {f: [f32_float(x) for x in np.asarray(
                 getattr(fitted_rig, f)).reshape(-1)] for f in ("ambient", "diffuse", "specular",
@@ -93,24 +103,29 @@ def write_presets(results: list) -> None:
     """model/presets_rig.toml: per mode its fitted rig and the materials fitted with it."""
     rigs, materials = {}, {}
     for res in results:
-        if res["status"] != "successful":
+        if res["status"] != "successful" or res["variant"] != SHIPPED:
             continue
         name, linear = NAMES[res["mode"]], res["mode"] == "linear"
         fitted_to = ("the six material reference folders (examples/references) at once, "
                      "every material's ambient, diffuse, specular and shininess and the rig's "
-                     "placement factors free; the thesis rig's colors and attenuation rule, "
-                     "its light model and tessellation, Gouraud shading"
+                     "placement factors and specular color free (the specular colors fixed "
+                     "only up to one scale between the rig's and the materials': a gauge); "
+                     "the thesis rig's ambient, diffuse and attenuation rule, its light model "
+                     "and tessellation, Gouraud shading"
                      + ("; " + lib.LINEAR_FITTED_TO if linear else "")
                      + ("; the diffuse materials' ambient tied to their diffuse"
                         if res["tie"] else ""))
-        factors = res["rig"]["rig.factors"]
+        uncertainty = {label.split(".")[1]: {k: [float("nan") if x is None or not np.isfinite(x)
+                                                  else x for x in e[k]] if k != "identified"
+                                                 else e[k] for k in ("stderr", "ci_low",
+                                                                     "ci_high", "identified")}
+                       for label, e in res["rig"].items()}
         rigs[name] = {**res["rig_values"], "view_scale": 1.0,
                       "provenance": {"fitted_to": fitted_to, "framebuffer_srgb": linear,
                                      "materials": [f"{name}_{m}" for m in res["folders"]],
+                                     "unidentified": res["unidentified"],
                                      "command": COMMAND, "date": now()},
-                      "uncertainty": {"factors": {k: factors[k] for k in
-                                                  ("stderr", "ci_low", "ci_high",
-                                                   "identified")}}}
+                      "uncertainty": uncertainty}
         for m, r in res["folders"].items():
             materials[f"{name}_{m}"] = {**r["material"], "provenance": {
                 "reference": f"examples/references/{m}", "rig": name, "fitted_to": fitted_to,
@@ -125,7 +140,7 @@ def write_presets(results: list) -> None:
 
 
 def table(res: dict) -> str:
-    lines = [f"mode {res['mode']}: joint {res['status']} in {res['steps']} steps, "
+    lines = [f"mode {res['mode']}, {res['variant']}: joint {res['status']} in {res['steps']} steps, "
              f"{res['seconds']:.0f} s",
              "| folder | thesis rig: mean | highlight | fitted rig: mean | highlight |",
              "|---|---:|---:|---:|---:|"]
@@ -152,9 +167,10 @@ def main() -> None:
         return
     out = []
     for mode in args.modes:
-        res = study(mode)
-        print(table(res), flush=True)
-        out.append(res)
+        for variant in VARIANTS:
+            res = study(mode, variant)
+            print(table(res), flush=True)
+            out.append(res)
     args.out.write_text(json.dumps({"command": COMMAND, "date": now(), "results": out},
                                    indent=1) + "\n")
     write_presets(out)

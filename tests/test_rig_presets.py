@@ -19,7 +19,9 @@ from model.presets import PRESET_FILES, preset_entry
 
 ROOT = Path(__file__).resolve().parents[1]
 FILE = PRESET_FILES[2]
-RECORD = json.loads((ROOT / "docs" / "joint_rig.json").read_text())["results"]
+SHIPPED = "placement_specular"     # experiments/joint_rig.py's variant written as presets
+RECORD = [r for r in json.loads((ROOT / "docs" / "joint_rig.json").read_text())["results"]
+          if r["variant"] == SHIPPED]
 RIGS = {"display": "pbr_fitted", "linear": "pbr_linear_fitted"}
 
 

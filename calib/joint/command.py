@@ -86,6 +86,7 @@ def cmd_joint(args) -> int:
 
     from ..problem.params import DEFAULT_FREE
     from ..results.record import fitted_scene_text, report, write_report
+    from ..results.text import fit_text
     from ..tables.io import atomic_write
     from .fit import fit_joint
 
@@ -118,6 +119,9 @@ def cmd_joint(args) -> int:
     out.writeheader()
     for name, part in zip(labels, joint.parts):
         rep = {**report(part), "joint": {"scenes": joint.options["joint"], "report": REPORT}}
+        if not args.quiet:
+            print(f"== {name} ({part.scene.path}): its part of the joint fit ==\n"
+                  + fit_text(part, rep) + "\n")
         write_report(outdir / f"{name}.report.json", rep)
         for row in rows(rep):
             out.writerow({"scene": name, **{k: "" if v is None else v for k, v in row.items()},
