@@ -199,15 +199,16 @@ def markdown(res: dict) -> str:
 def summary_markdown(res: dict, rig: dict | None) -> str:
     """The summary per material, mean / highlight held-out ΔE00: thesis' constants (rig
     gain), preset, per-fragment ceiling, linear-light preset, fitted rig (docs/joint_rig.json,
-    display mode), and the share of the target's counted display values at 255."""
+    display mode, placement and specular: the pbr_fitted preset), and the share of the target's counted display values at 255."""
     index = json.loads((lib.REFS / "references.json").read_text())["folders"]
     at = {(r["material"], r["config"]): r["holdout"] for r in res["results"]}
     fitted = {} if rig is None else next(
-        (r["folders"] for r in rig["results"] if r["mode"] == "display"), {})
+        (r["folders"] for r in rig["results"] if r["mode"] == "display" and
+         r["variant"] == "placement_specular"), {})
     both = lambda h: f"{h['delta_e_mean']:.2f} / {h['delta_e_highlight']:.2f}"
     lines = ["| material | thesis (rig gain) | preset | per-fragment | linear light | "
              "fitted rig | at 255 |", "|---|---:|---:|---:|---:|---:|---:|"]
-    for m in dict.fromkeys(r["material"] for r in res["results"]):
+    for m in (m for m in lib.MATERIALS if (m, "preset") in at):
         cells = [both(at[m, c]) for c in ("thesis_gain", "preset", "per_fragment", "linear")]
         cells.append(both(fitted[m]["joint"]) if m in fitted else "")
         lines.append(f"| {m} | " + " | ".join(cells) +
