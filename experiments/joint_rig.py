@@ -2,8 +2,8 @@
 material's constants over the six material reference folders at once (calib.joint), against
 the thesis rig with each folder fitted alone (the preset library's fits, read from
 docs/preset_library.json: the same scenes and options), on the folders' held-out views. In
-the display mode (the thesis' renderer) and in linear light (GL_FRAMEBUFFER_SRGB, the diffuse
-materials one albedo as the library ships them).
+the display mode (the thesis' renderer), and on request in linear light (GL_FRAMEBUFFER_SRGB,
+the diffuse materials one albedo as the library ships them).
 
     python experiments/joint_rig.py [--modes display linear] [--out docs/joint_rig.json]
     python experiments/joint_rig.py --presets docs/joint_rig.json   # only write the presets
@@ -11,8 +11,9 @@ materials one albedo as the library ships them).
 Two variants per mode: the rig's placement alone, and its placement and specular color
 (under the thesis' specular of 0.3 every metal's fit ends at a specular of 1: the rig caps
 their highlights). The second is written as presets (model/presets_rig.toml):
-`[rig] preset = "pbr_fitted"` with `pbr_fitted_<material>` for the thesis' renderer, and
-`pbr_linear_fitted` with `pbr_linear_fitted_<material>` for framebuffer_srgb. The rig's
+`[rig] preset = "pbr_fitted"` with `pbr_fitted_<material>` for the thesis' renderer (and,
+with `--modes linear`, `pbr_linear_fitted` with `pbr_linear_fitted_<material>` for
+framebuffer_srgb: not run for the shipped file, see --modes). The rig's
 ambient, diffuse and attenuation stay the thesis': beside the materials' colors the images
 fix only products of a light's color and a material's (a gauge). So does the specular; the
 fit sets its scale where the bound on the materials' specular binds, and the diagnosis
@@ -157,7 +158,10 @@ def table(res: dict) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--modes", nargs="+", default=["display", "linear"], choices=list(NAMES))
+    ap.add_argument("--modes", nargs="+", default=["display"], choices=list(NAMES),
+                    help="display (the default) and/or linear: in linear light the fit has "
+                         "no per-triangle reduction, and six folders' pixel rows make each "
+                         "step slow (a run of the linear joint fit did not end in 20 minutes)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "joint_rig.json")
     ap.add_argument("--presets", type=Path, metavar="JSON",
                     help="only write model/presets_rig.toml from a JSON this script wrote")
@@ -171,8 +175,8 @@ def main() -> None:
             res = study(mode, variant)
             print(table(res), flush=True)
             out.append(res)
-    args.out.write_text(json.dumps({"command": COMMAND, "date": now(), "results": out},
-                                   indent=1) + "\n")
+            args.out.write_text(json.dumps({"command": COMMAND, "date": now(),
+                                            "results": out}, indent=1) + "\n")
     write_presets(out)
     print(f"wrote {args.out} and {PRESETS.relative_to(ROOT)}")
 

@@ -4,7 +4,7 @@ exactly as its C code sets them) and the library fitted to physically based refe
 thesis' renderer, `pbr_linear_<material>` for `[render] framebuffer_srgb = true`, which their
 provenance states as `framebuffer_srgb`), and the rigs fitted with those materials
 (`presets_rig.toml`, experiments/joint_rig.py: rig `pbr_fitted` with its materials
-`pbr_fitted_<material>`, `pbr_linear_fitted` with `pbr_linear_fitted_<material>`).
+`pbr_fitted_<material>`).
 
     preset("materials", "steel")   -> {"ambient": [...], ..., "shininess": 80.0}
     preset_names("materials")      -> ("masonry", "concrete", "aluminum", "wood", "steel", ...)

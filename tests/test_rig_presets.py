@@ -50,7 +50,7 @@ def test_the_presets_are_the_joint_fits_recorded(res):
             assert np.array_equal(_bits(entry[f]), _bits(v)), (m, f)
 
 
-@pytest.mark.parametrize("mode", RIGS)
+@pytest.mark.parametrize("mode", [r["mode"] for r in RECORD])
 def test_a_scene_on_a_fitted_rig_renders_as_mesa_draws_it(mode, gl, tmp_path):
     rig, srgb = RIGS[mode], mode == "linear"
     path = tmp_path / "scene.toml"
