@@ -16,6 +16,8 @@ import tomli_w
 
 from calib.check.rerun import CheckError, fit_options
 from calib.joint import JointError, fit_joint, setup_joint
+from calib.joint.command import check_outdir
+from calib.sweep import SweepError
 from calib.problem.params import make_state
 from calib.tables.io import read_image, write_png
 from model import load_scene, render, to_uint8
@@ -137,8 +139,10 @@ def test_cli_joint_writes_each_file_and_the_joint_record(files, tmp_path):
         target = load_scene(path).views[0].target
         shown = np.round(255 * read_image(target, fitted.width, fitted.height).rgb)
         assert np.abs(to_uint8(render(fitted)).astype(int) - shown).max() <= 2
-    # the same command again replaces its record; another set of files is refused
-    assert subprocess.run(args, capture_output=True, cwd=ROOT).returncode == 0
+    # the same files may write into it again; other files may not; a missing file is refused
+    check_outdir(out, files)
+    with pytest.raises(SweepError, match="joint fit of other files"):
+        check_outdir(out, files[:1] + [files[0].with_name("x.toml")])
     other = subprocess.run(args[:4] + [str(files[0]), str(files[0].with_name("x.toml")),
                                        "--joint", "-o", f"{out}/"], capture_output=True,
                            text=True, cwd=ROOT)

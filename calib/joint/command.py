@@ -40,7 +40,7 @@ def _refuse_options(args) -> None:
         raise SweepError("--joint fits two or more scene files as one; give them all")
 
 
-def _check_outdir(outdir: Path, scenes: list[Path]) -> None:
+def check_outdir(outdir: Path, scenes: list[Path]) -> None:
     """SweepError unless OUTDIR is new, empty, or an earlier joint fit of these files."""
     if outdir.exists() and not outdir.is_dir():
         raise SweepError(f"-o {outdir}: is a file; a joint fit writes a folder (OUTDIR/)")
@@ -97,7 +97,7 @@ def cmd_joint(args) -> int:
             raise SweepError(f"{p}: no such scene file; nothing was fitted")
     labels = names(paths)
     outdir = Path(args.output).absolute()
-    _check_outdir(outdir, paths)
+    check_outdir(outdir, paths)
     scenes = [load_scene(p) for p in paths]
     t0 = time.time()
     joint = fit_joint(scenes, args.free or DEFAULT_FREE, args.tie, loss=args.loss,
