@@ -164,23 +164,8 @@ def fit(scene: Scene, free=DEFAULT_FREE, tie=(), *, targets=None, masks=None,
                     prior_weight=prior_weight)
     held = holdout_shots(problem)  # rendered with the fitted views, by one program
     check_gauge(scene, wanted, held)
-    # the later stages' programs compile on a background thread while the start scan runs
-    compile_ahead(problem, solver, max_steps, progress=progress)
-    images_ahead(problem, held)
-    linearize_ahead(problem)
-    start_values = start_of(problem, start)
-    solve_from = lambda x: solve(problem, solver, max_steps, start=x, progress=progress)
-    # (the outlier refit and the record start where the kept solve started)
-    solution, start_values, note = best_of_starts(problem, solve_from(start_values),
-                                                  start_values, solve_from)
-    images, held_images = fitted_images(problem, solution.state, held)
-    found = None
-    if solution.success and outliers:
-        found = find(solution, images)
-        if found.excluded:
-            solution = refit(solution, found, start_values, max_steps=max_steps,
-                             progress=progress)
-            images, held_images = fitted_images(solution.problem, solution.state, held)
+    solution, start_values, note, images, held_images, found = solved(
+        problem, held, solver, max_steps, start, outliers, progress)
     options = fit_options(free, tie, loss, full, dtype, prior_name, prior_weight, solver,
                           max_steps, start, outliers, profile, targets is not None, nuisance)
     result = concluded(solution, start_values, images, held, held_images, found,
@@ -213,6 +198,42 @@ def fit_options(free, tie, loss, full, dtype, prior_name, prior_weight, solver, 
             "targets": "given" if targets_given else "scene"}
 
 
+def solved(problem: Problem, held: dict, solver: str, max_steps: int, start, outliers: bool,
+           progress) -> tuple:
+    """`fit`'s stages from the start to the last solve, for a prepared `problem` and the
+    held-out views' Shots `held`: (solution, its start values, a note or None, the fitted
+    images, {index: held-out image}, the Outliers or None). The later stages' programs
+    compile on a background thread while the start scan runs; the outlier refit and the
+    record start where the kept solve started."""
+    compile_ahead(problem, solver, max_steps, progress=progress)
+    images_ahead(problem, held)
+    linearize_ahead(problem)
+    start_values = start_of(problem, start)
+    solve_from = lambda x: solve(problem, solver, max_steps, start=x, progress=progress)
+    solution, start_values, note = best_of_starts(problem, solve_from(start_values),
+                                                  start_values, solve_from)
+    images, held_images = fitted_images(problem, solution.state, held)
+    found = None
+    if solution.success and outliers:
+        found = find(solution, images)
+        if found.excluded:
+            solution = refit(solution, found, start_values, max_steps=max_steps,
+                             progress=progress)
+            images, held_images = fitted_images(solution.problem, solution.state, held)
+    return solution, start_values, note, images, held_images, found
+
+
+def checked(solution: Solution, images) -> tuple:
+    """(the solution, why it is no fit or None): a converged solve that `degenerate` finds no
+    fit is marked so (status "degenerate", not a success)."""
+    failure = None if not solution.success else degenerate(solution.problem, solution.state,
+                                                            images)
+    if failure:
+        solution = replace(solution, status="degenerate", success=False,
+                           stages=solution.stages + [failure])
+    return solution, failure
+
+
 def start_of(problem: Problem, start) -> np.ndarray:
     """The physical start values `fit`'s `start` names: the shininess scan (True), the
     scene's values (False), or the given values."""
@@ -229,10 +250,7 @@ def concluded(solution, start, images, held: dict, held_images: dict, found, not
     `held_images` their fitted images). images: the fitted views' images."""
     problem = solution.problem
     # (a solve that did not converge is diagnosed where it stopped; profiles there say little)
-    failure = None if not solution.success else degenerate(problem, solution.state, images)
-    if failure:
-        solution = replace(solution, status="degenerate", success=False,
-                           stages=solution.stages + [failure])
+    solution, failure = checked(solution, images)
     diagnosis = diagnose(solution, images=images,
                          profile=options["profile"] and solution.success)
     result = Fit(problem, solution, np.asarray(start), diagnosis, images, found, notes=notes,

@@ -34,12 +34,10 @@ view's reference and the ΔE00 map of every configuration, whole and cropped to 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import sys
 import tempfile
 import time
-import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,7 +45,6 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "experiments"))
 
 import numpy as np  # noqa: E402
-import tomli_w  # noqa: E402
 
 import preset_library as lib  # noqa: E402
 from calib import DEFAULT_FREE  # noqa: E402
@@ -69,21 +66,9 @@ TWIN = "_plain"   # the untextured twin of a textured folder: its mean albedo ev
 TWINS = tuple(n + TWIN for n in lib.ALBEDO_TIED)
 
 
-def scene_file(name: str, config: str, folder: Path) -> Path:
-    """Folder `name`'s scene drawn as `config` draws it, written to `folder/<name>.toml` with
-    its targets and masks by absolute path (a sweep's scene file)."""
-    mode, per_fragment, _, _ = CONFIGS[config]
-    doc = tomllib.loads(lib.mode_text(lib.REFS / name, mode))
-    if per_fragment:
-        doc.setdefault("render", {})["shade_model"] = "phong"
-    for view in doc["views"]:
-        for key in ("target", "mask"):
-            if key in view:
-                view[key] = str((lib.REFS / name / view[key]).resolve())
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{name}.toml"
-    path.write_text(tomli_w.dumps(doc))
-    return path
+def render_of(config: str) -> dict | None:
+    """The `[render]` keys `config` adds to its mode's scene."""
+    return {"shade_model": "phong"} if CONFIGS[config][1] else None
 
 
 def ties(name: str, config: str) -> list[str]:
@@ -95,8 +80,6 @@ def ties(name: str, config: str) -> list[str]:
 
 def run(materials, work: Path) -> dict:
     """{(material, config): figures} of every fit, through one sweep per config and tie."""
-    from calib.cli import main as calib_main
-
     groups: dict = {}
     for config in CONFIGS:
         for name in materials:
@@ -104,14 +87,10 @@ def run(materials, work: Path) -> dict:
     out = {}
     for (config, tie), names in groups.items():
         free = CONFIGS[config][2]
-        outdir = Path(tempfile.mkdtemp(prefix=f"{config}-", dir=work))
-        files = [scene_file(n, config, outdir.with_name(outdir.name + "-scenes")) for n in names]
-        calib_main(["fit", *map(str, files), "-o", f"{outdir}/", "--quiet"]
-                   + [a for t in tie for a in ("--tie", t)]
-                   + [a for f in free for a in ("--free", f)]
-                   + (["--no-init"] if config == "thesis_gain" else []))
-        with open(outdir / "results.csv", newline="") as f:
-            seconds = {row["scene"]: float(row["seconds"]) for row in csv.DictReader(f)}
+        outdir, seconds = lib.sweep(
+            names, CONFIGS[config][0], work,
+            [a for t in tie for a in ("--tie", t)] + [a for f in free for a in ("--free", f)]
+            + (["--no-init"] if config == "thesis_gain" else []), render_of(config), config)
         for name in names:
             rep = json.loads(sweep_folder.report(outdir, name).read_text())
             r = out[name, config] = {

@@ -73,26 +73,30 @@ LINEAR_FITTED_TO = ("lighting in linear light, for a renderer that enables GL_FR
                     "fragment is sRGB-encoded as it is written")
 
 
-def mode_text(folder: Path, mode: str) -> str:
+def mode_text(folder: Path, mode: str, render: dict | None = None) -> str:
     """`folder`'s scene.toml as `mode` draws it (MODES): `[render] framebuffer_srgb` in both
-    linear modes, the rig's 1/d² falloff in linear_inverse."""
+    linear modes, the rig's 1/d² falloff in linear_inverse; `render`: more `[render]` keys
+    (e.g. {"shade_model": "phong"})."""
     doc = tomllib.loads((folder / "scene.toml").read_text())
     if mode != "display":
         doc.setdefault("render", {})["framebuffer_srgb"] = True
     if mode == "linear_inverse":
         doc["rig"]["falloff"] = "inverse_square"
+    if render:
+        doc.setdefault("render", {}).update(render)
     return tomli_w.dumps(doc)
 
 
-def mode_scene(folder: Path, mode: str):
-    """`folder`'s reference scene as `mode` draws it, loaded (its files read from `folder`)."""
-    return loads_scene(mode_text(folder, mode), folder, str(folder / "scene.toml"))
+def mode_scene(folder: Path, mode: str, render: dict | None = None):
+    """`folder`'s reference scene as `mode_text` draws it, loaded (its files read from
+    `folder`)."""
+    return loads_scene(mode_text(folder, mode, render), folder, str(folder / "scene.toml"))
 
 
-def scene_file(name: str, mode: str, folder: Path) -> Path:
-    """Reference folder `name`'s scene as `mode` draws it, written to `folder` as
+def scene_file(name: str, mode: str, folder: Path, render: dict | None = None) -> Path:
+    """Reference folder `name`'s scene as `mode_text` draws it, written to `folder` as
     `<name>.toml` with its targets and masks named by absolute path: a sweep's scene file."""
-    doc = tomllib.loads(mode_text(REFS / name, mode))
+    doc = tomllib.loads(mode_text(REFS / name, mode, render))
     for view in doc["views"]:
         for key in ("target", "mask"):
             if key in view:
@@ -136,13 +140,26 @@ def jobs(folders, modes) -> list[tuple[str, str]]:
     return [(f, m) for m in modes for f in folders if m == "display" or f in MATERIALS]
 
 
+def sweep(names, mode: str, work: Path, args=(), render: dict | None = None,
+          prefix: str | None = None) -> tuple[Path, dict]:
+    """Reference folders `names` as `mode_text(mode, render)` draws them, fitted by one
+    `calib fit` sweep in this process with the options `args`, into a new folder under
+    `work`: (that folder, {name: the fit's seconds})."""
+    from calib.cli import main as calib_main
+
+    outdir = Path(tempfile.mkdtemp(prefix=f"{prefix or mode}-", dir=work))
+    files = [scene_file(n, mode, outdir.with_name(outdir.name + "-scenes"), render)
+             for n in names]
+    calib_main(["fit", *map(str, files), "-o", f"{outdir}/", "--quiet", *args])
+    with open(outdir / "results.csv", newline="") as f:
+        return outdir, {row["scene"]: float(row["seconds"]) for row in csv.DictReader(f)}
+
+
 def run_all(todo, work: Path) -> tuple[list, float]:
     """Every (folder, mode) fitted by `calib fit`'s sweep, one sweep per mode and tie (every
     option applies to every scene of a sweep), in this process, into folders under `work`;
     the programs this process holds dropped first (a second run gets them from the cache
     folder, as a later process would). (results in `todo`'s order, wall seconds)."""
-    from calib.cli import main as calib_main
-
     programs.forget()
     work.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -151,12 +168,7 @@ def run_all(todo, work: Path) -> tuple[list, float]:
         groups.setdefault((mode, tuple(ties(name, mode))), []).append(name)
     out = {}
     for (mode, tie), names in groups.items():
-        outdir = Path(tempfile.mkdtemp(prefix=f"{mode}-", dir=work))
-        files = [scene_file(n, mode, outdir.with_name(outdir.name + "-scenes")) for n in names]
-        calib_main(["fit", *map(str, files), "-o", f"{outdir}/", "--quiet"]
-                   + [a for t in tie for a in ("--tie", t)])
-        with open(outdir / "results.csv", newline="") as f:
-            seconds = {row["scene"]: float(row["seconds"]) for row in csv.DictReader(f)}
+        outdir, seconds = sweep(names, mode, work, [a for t in tie for a in ("--tie", t)])
         for name in names:
             r = out[name, mode] = fitted_result(name, mode, outdir, seconds[name])
             h = r["holdout_errors"]

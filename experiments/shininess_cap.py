@@ -19,20 +19,17 @@ import dataclasses
 import json
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "experiments"))
 
-import tomli_w  # noqa: E402
-
 import preset_library as lib  # noqa: E402
 from calib import DEFAULT_FREE, fit  # noqa: E402
 from calib.results.errors import summary  # noqa: E402
 from calib.results.record import now  # noqa: E402
-from model import fields, loads_scene  # noqa: E402
+from model import fields  # noqa: E402
 
 KEYS = ("delta_e_mean", "delta_e_p95", "delta_e_highlight")
 # the rig's specular too: under the thesis' 0.3 the material's specular ends at its bound of 1
@@ -50,10 +47,7 @@ def lift(hi: float) -> None:
 
 
 def one(folder: str, mode: str) -> dict:
-    doc = tomllib.loads(lib.mode_text(lib.REFS / folder, mode))
-    doc.setdefault("render", {})["shade_model"] = "phong"
-    path = lib.REFS / folder / "scene.toml"
-    scene = loads_scene(tomli_w.dumps(doc), path.parent, str(path))
+    scene = lib.mode_scene(lib.REFS / folder, mode, {"shade_model": "phong"})
     t0 = time.perf_counter()
     r = fit(scene, list(DEFAULT_FREE) + FREE_RIG, lib.ties(folder, mode))
     m = r.state.lighting.materials[next(iter(scene.lighting.materials))]

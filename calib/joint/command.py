@@ -20,7 +20,7 @@ import json
 import sys
 from pathlib import Path
 
-from ..sweep.folder import COLUMNS
+from ..sweep.folder import COLUMNS, table_row
 from ..sweep.plan import SweepError, names
 from ..sweep.task import rows
 
@@ -124,9 +124,7 @@ def cmd_joint(args) -> int:
                   + fit_text(part, rep) + "\n")
         write_report(outdir / f"{name}.report.json", rep)
         for row in rows(rep):
-            out.writerow({"scene": name, **{k: "" if v is None else v for k, v in row.items()},
-                          "status": joint.solution.status, "seconds": f"{seconds:.2f}",
-                          "error": joint.failure or ""})
+            out.writerow(table_row(name, row, joint.solution.status, seconds, joint.failure))
         if name in texts:
             atomic_write(outdir / f"{name}.fitted.toml", texts[name])
     atomic_write(outdir / "results.csv", table.getvalue())

@@ -23,19 +23,19 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from ..fit import Fit, Solved, degenerate, fit_options, holdout_errors, start_of
+from ..fit import Fit, Solved, checked, fit_options, holdout_errors, solved
+from ..problem.gauge import check_exposure_gauge
 from ..problem.params import DEFAULT_FREE, select
 from ..problem.problem import (Problem, check_exposed, generic_flags, prepare_views,
                                reduction)
 from ..problem.targets import FitError
 from ..results.diagnosis import Diagnosis, diagnose
 from ..results.images import fitted_images, holdout_shots
-from ..results.outliers import Outliers, find, refit
-from ..solve.least_squares import Solution, compile_ahead, linearize_ahead, solve
-from ..solve.multistart import best_of_starts
+from ..results.outliers import Outliers
+from ..solve.least_squares import Solution
 from model.budget import check_view
 
-from .merge import Merged, merge, part_params, part_state
+from .merge import Merged, merge, name_of, part_params, part_state
 
 
 @dataclass(slots=True)
@@ -82,8 +82,9 @@ def setup_joint(scenes, free, tie=(), loss: str = "rgb", reduce: bool | None = N
         mine = [j for j, v in enumerate(scene.views) if not v.holdout]
         check_view(scene.width, scene.height, len(scene.mesh.triangles), "fit", len(mine),
                    scene.path)
-        v, t, _ = prepare_views(scene, state, keep, exposed, mean_weight=mean_weight,
-                                offset=offset)
+        v, t, shown = prepare_views(scene, state, keep, exposed, mean_weight=mean_weight,
+                                    offset=offset)
+        check_exposure_gauge(scene, state, params, shown)
         views += v
         targets += t
         ids += [offset + j for j in mine]
@@ -101,30 +102,14 @@ def fit_joint(scenes, free=DEFAULT_FREE, tie=(), *, loss: str = "rgb", full: boo
     calib.Fit per file)."""
     problem, merged, notes = setup_joint(list(scenes), free, tie, loss,
                                          False if full else None, dtype)
-    compile_ahead(problem, solver, max_steps, progress=progress)
-    linearize_ahead(problem)
-    start_values = start_of(problem, start)
-    solve_from = lambda x: solve(problem, solver, max_steps, start=x, progress=progress)
-    solution, start_values, note = best_of_starts(problem, solve_from(start_values),
-                                                  start_values, solve_from)
+    solution, start_values, note, images, _, found = solved(problem, {}, solver, max_steps,
+                                                            start, outliers, progress)
     notes += [note] if note else []
-    images = fitted_images(problem, solution.state)
-    found = None
-    if solution.success and outliers:
-        found = find(solution, images)
-        if found.excluded:
-            solution = refit(solution, found, start_values, max_steps=max_steps,
-                             progress=progress)
-            images = fitted_images(solution.problem, solution.state)
-    failure = None if not solution.success else degenerate(solution.problem, solution.state,
-                                                            images)
-    if failure:
-        solution = replace(solution, status="degenerate", success=False,
-                           stages=solution.stages + [failure])
+    solution, failure = checked(solution, images)
     diagnosis = diagnose(solution, images=images, profile=profile and solution.success)
     options = fit_options(free, tie, loss, full, dtype, None, 1e-2, solver, max_steps, start,
                           outliers, profile, False)
-    options["joint"] = [str(s.path) if s.path is not None else "scene" for s in merged.scenes]
+    options["joint"] = [name_of(s) for s in merged.scenes]
     joint = JointFit(merged, solution.problem, solution, np.asarray(start_values), diagnosis,
                      images, found, notes, failure, options)
     joint.parts = tuple(_part(joint, k) for k in range(len(merged.scenes)))

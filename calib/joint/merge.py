@@ -62,7 +62,8 @@ def _text(v) -> str:
     return f"{float(v):g}" if v.ndim == 0 else "[" + ", ".join(f"{x:g}" for x in v) + "]"
 
 
-def _name(scene) -> str:
+def name_of(scene) -> str:
+    """A file's name in messages and records: its path, or "scene" for one built in memory."""
     return str(scene.path) if scene.path is not None else "scene"
 
 
@@ -85,22 +86,21 @@ def merge(scenes) -> Merged:
         for what in ("shade_model", "framebuffer_srgb"):
             a, b = getattr(scenes[0], what), getattr(scene, what)
             if a != b:
-                raise JointError(f"{_name(scenes[0])} sets render.{what} = {a!r}, "
-                                 f"{_name(scene)} sets {b!r}: a joint fit's files are drawn "
+                raise JointError(f"{name_of(scenes[0])} sets render.{what} = {a!r}, "
+                                 f"{name_of(scene)} sets {b!r}: a joint fit's files are drawn "
                                  "one way (fit them apart, or draw them alike)")
     states = [make_state(s) for s in scenes]
     first = states[0]
     for scene, state in zip(scenes[1:], states[1:]):
         for (what, mine), (_, theirs) in zip(_switches(first), _switches(state)):
             if mine != theirs:
-                raise JointError(f"{_name(scenes[0])} and {_name(scene)} differ in {what} "
+                raise JointError(f"{name_of(scenes[0])} and {name_of(scene)} differ in {what} "
                                  f"({mine} against {theirs}): a joint fit lights every file "
                                  "with one rig, one set of lights and one light model")
-    materials, owner = {}, {}
-    for k, state in enumerate(states):
+    materials = {}
+    for state in states:
         for name, m in state.lighting.materials.items():
             materials.setdefault(name, m)
-            owner.setdefault(name, k)
     lighting = Lighting(first.lighting.lights, materials, first.lighting.light_model)
     views = tuple(v for s in states for v in s.views)
     offsets = tuple(int(x) for x in np.cumsum([0] + [len(s.views) for s in states[:-1]]))
@@ -115,7 +115,7 @@ def merge(scenes) -> Merged:
             a, b = holders[0], k
             va, vb = np.asarray(p.get(states[a])), np.asarray(p.get(states[b]))
             if va.shape != vb.shape or not np.array_equal(va, vb):
-                conflicts.setdefault(str(p), (_name(scenes[a]), va, _name(scenes[b]), vb))
+                conflicts.setdefault(str(p), (name_of(scenes[a]), va, name_of(scenes[b]), vb))
     return Merged(scenes, joint, offsets, conflicts)
 
 

@@ -119,7 +119,11 @@ def write_table(outdir: Path, jobs: list[Job]) -> Path:
         if rec is None:
             continue
         for row in rec["rows"] or [{}]:
-            out.writerow({"scene": job.name, **{k: "" if v is None else v for k, v in row.items()},
-                          "status": rec["status"], "seconds": f"{rec['seconds']:.2f}",
-                          "error": rec["error"] or ""})
+            out.writerow(table_row(job.name, row, rec["status"], rec["seconds"], rec["error"]))
     return atomic_write(outdir / "results.csv", buf.getvalue())
+
+
+def table_row(scene: str, row: dict, status: str, seconds: float, error: str | None) -> dict:
+    """One row of results.csv: a fit's `row` (calib.sweep.task.rows; None values blank)."""
+    return {"scene": scene, **{k: "" if v is None else v for k, v in row.items()},
+            "status": status, "seconds": f"{seconds:.2f}", "error": error or ""}
