@@ -33,7 +33,8 @@ from .results.images import fitted_images, holdout_shots
 from .results.lossy import codecs_of, with_codec_intervals
 from .results.nuisance import check_gauge, fit_nuisance, nuisance_paths
 from .results.outliers import Outliers, find, refit
-from .solve.least_squares import Solution, compile_ahead, linearize_ahead, solve
+from .solve.least_squares import Solution, compile_ahead, solve
+from .solve.rows import linearize_ahead
 from .solve.multistart import best_of_starts
 from .solve.start import initial_values
 

@@ -56,7 +56,7 @@ from bench_render import machine_facts  # noqa: E402
 from scipy.optimize import least_squares  # noqa: E402
 
 from calib.results.record import now  # noqa: E402
-from calib.solve.least_squares import config, rows as residual_rows  # noqa: E402
+from calib.solve.rows import config, rows as residual_rows  # noqa: E402
 from calib.tables.io import write_png  # noqa: E402
 from model import loads_scene  # noqa: E402
 from model.opengl import GLRenderer  # noqa: E402

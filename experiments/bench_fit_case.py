@@ -23,7 +23,7 @@ import model  # noqa: F401, E402  (float64 support)
 from calib import DEFAULT_FREE, initial_values, make_state, select, setup, solve  # noqa: E402
 from calib.results import fitted_images, image_errors  # noqa: E402
 from calib.solve import programs  # noqa: E402
-from calib.solve.least_squares import config, jacobian_rows  # noqa: E402
+from calib.solve.rows import config, jacobian_rows  # noqa: E402
 from examples.scenes import at_defaults, doc  # noqa: E402
 from model import loads_scene  # noqa: E402
 from model.lighting import lighting_key  # noqa: E402

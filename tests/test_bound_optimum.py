@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from calib import DEFAULT_FREE, fit
-from calib.solve.least_squares import linearize, solve
+from calib.solve.least_squares import solve
+from calib.solve.rows import linearize
 from examples.scenes import at_defaults, doc, scene
 from model import render, to_uint8
 

@@ -15,7 +15,7 @@ import tomli_w
 from calib import DEFAULT_FREE, make_state, setup, solve
 from calib.solve.descent import GroupedDampedNewton, damped_step
 from calib.solve.jacobian import seeds as grouping_seeds
-from calib.solve.least_squares import config, jacobian_rows, rows, structure_of
+from calib.solve.rows import config, jacobian_rows, rows, structure_of
 from examples.scenes import M5, at_defaults, doc
 from model import loads_scene, render
 

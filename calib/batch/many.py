@@ -25,7 +25,7 @@ from ..results.images import compile_ahead as images_ahead
 from ..results.images import fitted_images, holdout_shots
 from ..results.outliers import find, joined, without
 from ..solve import SolveError
-from ..solve.least_squares import linearize_ahead
+from ..solve.rows import linearize_ahead
 from ..solve.multistart import best_of_starts
 from ..solve.multistart import starts as other_starts
 from . import members

@@ -6,6 +6,8 @@
 - `programs`: compiled programs, kept within a process and across processes;
 - `start`: the starting point (a shininess scan with the colors projected out) and the cost's
   profile along each shininess;
+- `rows`: the residual's rows and their Jacobian at physical values, compiled;
+- `stationary`: whether a solver's end is a stationary point (on a kink of the cost too);
 - `least_squares`: `solve(problem) -> Solution`, the whole solve as one compiled program.
 """
 
@@ -13,7 +15,8 @@ from .._lazy import lazy
 
 __all__ = ["Profile", "RESULT_NAMES", "SOLVERS", "Solution", "SolveError", "config",
            "initial_values", "jacobian", "linearize", "profiles", "solve", "state_of"]
-lazy(__name__, {**dict.fromkeys(("RESULT_NAMES", "Solution", "SolveError", "config", "jacobian",
-                                 "linearize", "solve", "state_of"), ".least_squares"),
+lazy(__name__, {**dict.fromkeys(("RESULT_NAMES", "Solution", "SolveError", "solve", "state_of"),
+                                ".least_squares"),
+                **dict.fromkeys(("config", "jacobian", "linearize"), ".rows"),
                 "SOLVERS": ".solvers",
                 **dict.fromkeys(("Profile", "initial_values", "profiles"), ".start")})

@@ -10,12 +10,9 @@ with a cache folder (calib.solve.programs); compile and run times are reported a
 
 from __future__ import annotations
 
-import hashlib
 import itertools
 import threading
 import time
-import weakref
-from collections import OrderedDict
 from dataclasses import dataclass, field, replace
 
 import jax
@@ -24,120 +21,16 @@ import numpy as np
 import optimistix as optx
 
 from ..problem.params import Params, State
-from ..problem.residual import Spec
-from ..problem.residual import rows as plain_rows
-from . import jacobian as grouping
 from .descent import GroupedDampedNewton
+from .jacobian import seeds
 from .programs import ahead, compiled
+from .rows import Config, config, linearize, rows, structure_of
 from .solvers import SOLVERS, method
-from .stationary import NOT_STATIONARY, one_value_gain, stationary
+from .stationary import KINK, NOT_STATIONARY, on_kink, one_value_gain, stationary
 
 
 class SolveError(ValueError):
     """A solve that cannot start: an unknown solver or a bad option."""
-
-
-@dataclass(frozen=True)
-class Config:
-    """The static part of a solve's residual (hashable): the residual's Spec and
-    calib.solve.jacobian's column groups (touch, colors, classes; colors None: plain
-    forward mode)."""
-
-    spec: Spec
-    touch: tuple = ()
-    colors: tuple | None = None
-    classes: tuple = ()
-
-
-_CONFIGS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-_BY_READS: OrderedDict = OrderedDict()   # (spec, grouped, what the rows read) -> Config
-KEPT_CONFIGS = 64
-
-
-def _reads(problem) -> str:
-    """A digest of the material ids every residual unit of `problem` reads: problems that
-    agree on it (the same scene and counted pixels, other targets) have one Config."""
-    h = hashlib.sha256()
-    for view in problem.views:
-        ids, per = grouping.unit_materials(view, problem.reduce)
-        ids = np.ascontiguousarray(ids)
-        h.update(repr((view.geometry.material_names, ids.shape, ids.dtype.str, per)).encode())
-        h.update(ids.tobytes())
-    return h.hexdigest()
-
-
-def config(problem) -> Config:
-    """The Config of `problem` (its column groups are found once per problem, and once for
-    all problems whose rows read the same materials: fits of other targets of a scene)."""
-    if problem not in _CONFIGS:
-        key = (problem.spec, problem.grouped, _reads(problem))
-        found = _BY_READS.get(key)
-        if found is None:
-            touch = grouping.touches(problem.params)
-            colors, classes = grouping.coloring(touch, problem.views, problem.reduce)
-            found = Config(problem.spec, touch, colors if problem.grouped else None, classes)
-            _BY_READS[key] = found
-            while len(_BY_READS) > KEPT_CONFIGS:
-                _BY_READS.popitem(last=False)
-        _CONFIGS[problem] = found
-    return _CONFIGS[problem]
-
-
-def rows(config: Config, values: jax.Array, data, structure=None) -> jax.Array:
-    """The residual vector for physical `values` (n,); data = (batches of views, base State,
-    prior) (calib.problem.Problem.data).
-    Its derivatives come from config.colors' grouped tangents where set; structure:
-    `structure_of(config, data)` computed once by the caller (a solve, outside its loop), else
-    computed where a derivative needs it."""
-    fn = lambda v: plain_rows(config.spec, v, data)
-    if config.colors is None:
-        return fn(values)
-    return grouping.grouped(fn, config.colors, _lazy(config, data, structure))(values)
-
-
-def structure_of(config: Config, data) -> tuple:
-    """(Units, P (classes, groups, n)) of calib.solve.jacobian."""
-    batches, _, prior = data
-    n_prior = 0 if prior is None else len(prior[0])
-    P = grouping.selection(config.touch, config.colors, config.classes, n_prior)
-    return grouping.units(config.classes, batches, config.spec.reduce, n_prior), P
-
-
-def _lazy(config: Config, data, structure):
-    """() -> structure, computing `structure_of` only when called, where none was given."""
-    return (lambda: structure_of(config, data)) if structure is None else (lambda: structure)
-
-
-def linearized_rows(config: Config, values: jax.Array, data, structure=None) -> tuple:
-    """(rows (rows,), ∂rows/∂values (rows, n)) by forward mode (n is small, rows large): from
-    the grouped columns where config.colors is set (structure as in `rows`)."""
-    fn = lambda v: plain_rows(config.spec, v, data)
-    if config.colors is None:
-        return grouping.columns(fn, tuple(range(values.shape[0])), values)
-    return grouping.expand(fn, config.colors, _lazy(config, data, structure), values)
-
-
-def jacobian_rows(config: Config, values: jax.Array, data, structure=None) -> jax.Array:
-    """(rows, n) ∂rows/∂values (see `linearized_rows`)."""
-    return linearized_rows(config, values, data, structure)[1]
-
-
-def linearize_ahead(problem) -> None:
-    """Start compiling `linearize`'s program for `problem` (calib.solve.programs.ahead)."""
-    ahead(linearized_rows, config(problem), jnp.zeros(problem.params.size, problem.dtype),
-          problem.data)
-
-
-def linearize(problem, values) -> tuple[np.ndarray, np.ndarray]:
-    """(the residual (rows,), its Jacobian (rows, n)) at physical `values`, one program."""
-    x, data = jnp.asarray(values, problem.dtype), problem.data
-    r, J = compiled(linearized_rows, config(problem), x, data)(x, data)
-    return np.asarray(r), np.asarray(J)
-
-
-def jacobian(problem, values) -> np.ndarray:
-    """(rows, n) Jacobian of the residual with respect to the physical values."""
-    return linearize(problem, values)[1]
 
 
 @dataclass
@@ -213,7 +106,7 @@ def fit_program(static: tuple, u0: jax.Array, norms: jax.Array, data, token: jax
     descent = None
     if solver == "lm" and structure is not None:  # LM's JᵀJ from the grouped columns
         unit, P = structure
-        descent = GroupedDampedNewton(jnp.asarray(grouping.seeds(cfg.colors)), unit,
+        descent = GroupedDampedNewton(jnp.asarray(seeds(cfg.colors)), unit,
                                       jnp.asarray(P))
     sol = optx.least_squares(fn, method(solver, rtol, atol, descent), u0 / scale,
                              max_steps=max_steps, throw=False)
@@ -257,6 +150,12 @@ def solve(problem, solver: str = "lm", max_steps: int = 200, rtol: float = 1e-6,
     then calls the tiny step that is accepted convergence, wherever it is. A start with a
     specular on 1 from the shininess scan stops so at once. The Solution counts both
     solves; `stages` says what each did.
+
+    An optimum can also sit on a kink of the cost inside the bounds: a vertex color a hair
+    above 1 is clamped, and the model, one-sided there, promises a gain no step gives (and
+    L-BFGS-B's line search then finds no lower cost). Such an end is judged on the cost
+    itself (calib.solve.stationary.on_kink): where no trial step lowers it, it is
+    "successful", and its stage says it ended on a kink.
 
     The compiled solve is kept per static configuration and argument shapes: fitting other
     targets of the same scene (`Problem.with_targets`) compiles nothing (compile_s = 0); with
@@ -317,11 +216,18 @@ def _bounded(problem, start, max_steps, rtol, progress) -> Solution:
     values = np.clip(lo + span * res.x, bounds[:, 0], bounds[:, 1])
     status = "successful" if res.success else ("max_steps_reached" if res.nit >= max_steps
                                                else "failed")
-    return Solution(problem, values, state_of(params, values, dtype), status, bool(res.success),
-                    int(res.nit), t1 - t0, t2 - t1, float(res.fun) + problem.const,
+    stage = f"l-bfgs-b (bounds as they are): {status} after {int(res.nit)} steps"
+    if status == "failed":      # its line search found no lower cost along its direction
+        r, J = linearize(problem, values)
+        if on_kink(problem, values, r, J):
+            status = "successful"
+            stage = f"l-bfgs-b (bounds as they are): {res.message} after {int(res.nit)} " \
+                    f"steps{KINK}"
+    return Solution(problem, values, state_of(params, values, dtype), status,
+                    status == "successful", int(res.nit), t1 - t0, t2 - t1,
+                    float(res.fun) + problem.const,
                     history[0] + problem.const if history else float("nan"), "l-bfgs-b",
-                    history if progress is not None else [],
-                    [f"l-bfgs-b (bounds as they are): {status} after {int(res.nit)} steps"])
+                    history if progress is not None else [], [stage])
 
 
 def program_static(problem, solver="lm", max_steps=200, rtol=1e-6, atol=1e-8,
@@ -394,14 +300,18 @@ def solution_of(problem, solver: str, out, compile_s: float, run_s: float, start
     cost = float(r @ r)
     code = int(code)
     status = RESULT_NAMES[code] if code < len(RESULT_NAMES) else "failed"
+    stage = f"{solver}: {status} after {int(steps)} steps"
     if code == 0 and not stationary(one_value_gain(values, r, J, params.bounds()),
                                      cost + problem.const, problem.n_values):
-        status = NOT_STATIONARY
+        if on_kink(problem, values, r, J):
+            stage += KINK
+        else:
+            status = NOT_STATIONARY
+            stage = f"{solver}: {status} after {int(steps)} steps"
     return Solution(problem, values, state_of(params, values, problem.dtype), status,
                     status == "successful",
                     int(steps), compile_s, run_s, cost + problem.const,
-                    start_cost + problem.const, solver, list(history),
-                    [f"{solver}: {status} after {int(steps)} steps"], (r, J))
+                    start_cost + problem.const, solver, list(history), [stage], (r, J))
 
 
 def _state(groups: tuple, base: State, values: jax.Array) -> State:

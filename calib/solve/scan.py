@@ -49,7 +49,7 @@ from ..problem.params import Params
 from ..problem.residual import rows as plain_rows, view_lighting
 from .bounded import bounded_lstsq
 from .jacobian import columns
-from .least_squares import Config, config, structure_of
+from .rows import Config, config, structure_of
 from .programs import compiled
 
 
