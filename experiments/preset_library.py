@@ -73,11 +73,14 @@ LINEAR_FITTED_TO = ("lighting in linear light, for a renderer that enables GL_FR
                     "fragment is sRGB-encoded as it is written")
 
 
-def mode_text(folder: Path, mode: str, render: dict | None = None) -> str:
+def mode_text(folder: Path, mode: str, render: dict | None = None, edit=None) -> str:
     """`folder`'s scene.toml as `mode` draws it (MODES): `[render] framebuffer_srgb` in both
     linear modes, the rig's 1/d² falloff in linear_inverse; `render`: more `[render]` keys
-    (e.g. {"shade_model": "phong"})."""
+    (e.g. {"shade_model": "phong"}); `edit`: a function changing the document in place (e.g.
+    another rig preset)."""
     doc = tomllib.loads((folder / "scene.toml").read_text())
+    if edit is not None:
+        edit(doc)
     if mode != "display":
         doc.setdefault("render", {})["framebuffer_srgb"] = True
     if mode == "linear_inverse":
@@ -93,10 +96,11 @@ def mode_scene(folder: Path, mode: str, render: dict | None = None):
     return loads_scene(mode_text(folder, mode, render), folder, str(folder / "scene.toml"))
 
 
-def scene_file(name: str, mode: str, folder: Path, render: dict | None = None) -> Path:
+def scene_file(name: str, mode: str, folder: Path, render: dict | None = None,
+               edit=None) -> Path:
     """Reference folder `name`'s scene as `mode_text` draws it, written to `folder` as
     `<name>.toml` with its targets and masks named by absolute path: a sweep's scene file."""
-    doc = tomllib.loads(mode_text(REFS / name, mode, render))
+    doc = tomllib.loads(mode_text(REFS / name, mode, render, edit))
     for view in doc["views"]:
         for key in ("target", "mask"):
             if key in view:
@@ -141,14 +145,14 @@ def jobs(folders, modes) -> list[tuple[str, str]]:
 
 
 def sweep(names, mode: str, work: Path, args=(), render: dict | None = None,
-          prefix: str | None = None) -> tuple[Path, dict]:
-    """Reference folders `names` as `mode_text(mode, render)` draws them, fitted by one
+          prefix: str | None = None, edit=None) -> tuple[Path, dict]:
+    """Reference folders `names` as `mode_text(mode, render, edit)` draws them, fitted by one
     `calib fit` sweep in this process with the options `args`, into a new folder under
     `work`: (that folder, {name: the fit's seconds})."""
     from calib.cli import main as calib_main
 
     outdir = Path(tempfile.mkdtemp(prefix=f"{prefix or mode}-", dir=work))
-    files = [scene_file(n, mode, outdir.with_name(outdir.name + "-scenes"), render)
+    files = [scene_file(n, mode, outdir.with_name(outdir.name + "-scenes"), render, edit)
              for n in names]
     calib_main(["fit", *map(str, files), "-o", f"{outdir}/", "--quiet", *args])
     with open(outdir / "results.csv", newline="") as f:
