@@ -56,8 +56,9 @@ MATERIALS = {
     "wood": dict(plugin="roughplastic", distribution="ggx", alpha=0.1, int_ior=1.5,
                  albedo=dict(synthetic="wood", tile_m=0.5),
                  sources=["SYNTHETIC: a procedural wood grain (growth rings and fibre streaks, "
-                          "periodic, fixed seed) made by experiments/mitsuba_scene.py; no "
-                          "measurement. Lacquer: roughplastic alpha 0.1, int_ior 1.5"]),
+                          "periodic, fixed seed) made by experiments/reference_materials.py "
+                          "(wood_albedo); no measurement. Lacquer: roughplastic alpha 0.1, "
+                          "int_ior 1.5"]),
 }
 ALBEDO_MAX = 0.99
 
