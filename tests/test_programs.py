@@ -66,7 +66,8 @@ def test_a_process_holds_at_most_max_programs_the_least_recently_used_dropped(mo
     for k in (0.0, 1.0, 2.0, 0.0, 3.0):          # 0.0 used again before 3.0 comes
         out = programs.compiled(_program, (k, 1.0), x, tree)(x, tree)
         np.testing.assert_allclose(out[0], np.sin(x) * k + 3.0, rtol=1e-6)
-    assert [key[2] for key in programs._MEMORY] == [(2.0, 1.0), (0.0, 1.0), (3.0, 1.0)]
+    assert [key[2] for key in programs._MEMORY] == [repr((2.0, 1.0)), repr((0.0, 1.0)),
+                                                     repr((3.0, 1.0))]
 
 
 @pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="Linux' memory maps")

@@ -31,6 +31,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..solve import programs
 from ..solve.programs import ahead, compiled
 
 _VARYING: dict = {}   # program key -> the indices of the leaves taken per member
@@ -70,7 +71,7 @@ def bucket(n: int) -> int:
     """The capacity a program for n members is built with: the next power of two, so that
     batches of 5 to 8 members share one program (the groups past the members are not run;
     only the stacked inputs are padded)."""
-    return 1 << max(int(n) - 1, 0).bit_length()
+    return programs.bucket(n)
 
 
 def _dtype(x) -> np.dtype:

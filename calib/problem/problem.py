@@ -24,7 +24,8 @@ from ..solve.programs import compiled
 from .batch import stack
 from .gauge import check_exposure_gauge
 from .params import Params, State, make_state, select
-from .residual import LOSSES, Spec, ViewData, own_lighting, prepare_view, rows
+from .residual import (LOSSES, Spec, ViewData, own_lighting, prepare_view, rows,
+                       slots_alike)
 from .targets import FitError, Target, load_target
 
 SATURATED_WARN, SATURATED_ERROR = 0.5, 0.98
@@ -115,10 +116,11 @@ class Problem:
     def _prepared(self, new: list, keep_slots: bool) -> "Problem":
         """The views prepared for the Targets `new`; keep_slots: the reduced rows keep this
         problem's triangles (zero rows where no counted pixel is left)."""
-        views = tuple(prepare_view(v.geometry, v.eye, v.center, v.key, t, self.exposure(i),
-                                   v.weight, v.index, v.linear is not None,
-                                   np.unique(v.geometry.frags.tri[v.sel]) if keep_slots else None)
-                      for i, (v, t) in enumerate(zip(self.views, new)))
+        views = slots_alike([prepare_view(v.geometry, v.eye, v.center, v.key, t, self.exposure(i),
+                                          v.weight, v.index, v.linear is not None,
+                                          np.unique(v.geometry.frags.tri[v.sel]) if keep_slots
+                                          else None)
+                             for i, (v, t) in enumerate(zip(self.views, new))])
         return replace(self, views=views, targets=tuple(new))
 
 
@@ -185,8 +187,8 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
     if prior is not None:
         mean = Params(prior, params.groups).start_values()
         prior_pair = (mean, np.full(len(mean), np.sqrt(prior_weight)))
-    return Problem(scene, params, tuple(views), tuple(loaded), view_ids, loss, reduce, dtype,
-                   prior_pair, grouped)
+    return Problem(scene, params, slots_alike(views), tuple(loaded), view_ids, loss, reduce,
+                   dtype, prior_pair, grouped)
 
 
 def reduction(scenes: list, loss: str, exposed: set, reduce: bool | None) -> bool:

@@ -19,6 +19,7 @@ import numpy as np
 from model.render import to_uint8
 
 from ..problem.color import delta_e_2000_srgb, srgb_to_linear
+from ..solve import programs
 from ..solve.programs import ahead, compiled
 
 KEYS = ("rmse_255", "delta_e_mean", "delta_e_p95", "delta_e_highlight", "ssim",
@@ -50,7 +51,7 @@ def _delta_e(_, pred, target) -> jax.Array:
 def bucket(n: int) -> int:
     """The pixel count `delta_e`'s program is compiled for, for n pixels: the next power of
     two, at least 1024 (a few programs serve every view and mask)."""
-    return max(1024, 1 << max(int(n) - 1, 0).bit_length())
+    return programs.bucket(n, least=1024)
 
 
 def compile_ahead(*counts: int) -> None:

@@ -314,12 +314,30 @@ def solution_of(problem, solver: str, out, compile_s: float, run_s: float, start
                     start_cost + problem.const, solver, list(history), [stage], (r, J))
 
 
-def _state(groups: tuple, base: State, values: jax.Array) -> State:
-    return Params(base, groups).state(values)
+def _state(groups: tuple, base: State, values: jax.Array) -> list:
+    """The leaves of the State with `values` in place (leaves: a program's outputs hold no
+    material names, calib.solve.programs)."""
+    return jax.tree_util.tree_leaves(Params(base, groups).state(values))
 
 
 def state_of(params: Params, values, dtype) -> State:
     """The State with physical `values` (n,) in place (compiled: ~100 leaf updates; its
     output, a State, is no plain tuple, so it is not kept across processes)."""
     x = jnp.asarray(values, dtype)
-    return compiled(_state, params.groups, params.base, x, persist=False)(params.base, x)
+    leaves = compiled(_state, params.groups, params.base, x, persist=False)(params.base, x)
+    return jax.tree_util.tree_unflatten(_state_tree(params, x), leaves)
+
+
+_STATE_TREES: dict = {}
+
+
+def _state_tree(params: Params, x: jax.Array):
+    """The tree of `params.state(x)` (the per-view values a fit frees add leaves to its
+    base), found by tracing once per groups and base tree."""
+    key = (params.groups, jax.tree_util.tree_structure(params.base), x.shape, x.dtype)
+    if key not in _STATE_TREES:
+        if len(_STATE_TREES) >= 256:       # a long sweep's: kept bounded
+            _STATE_TREES.clear()
+        shape = jax.eval_shape(lambda b, v: Params(b, params.groups).state(v), params.base, x)
+        _STATE_TREES[key] = jax.tree_util.tree_structure(shape)
+    return _STATE_TREES[key]

@@ -24,6 +24,7 @@ a process that fits some thirty reference scenes one after another is aborted by
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import tempfile
 import threading
@@ -35,6 +36,8 @@ from pathlib import Path
 
 import jax
 import numpy as np
+
+from model.fields import FIELDS
 
 MAX_PROGRAMS = 128
 _MEMORY: OrderedDict = OrderedDict()
@@ -87,8 +90,47 @@ def _signature(leaves) -> tuple:
     return tuple((np.shape(x), _dtype(x).name) for x in leaves)
 
 
+# the words a key holds besides material names: GL's fields and their kinds and choices, and
+# the solve's own options (calib.solve.solvers, calib.problem.residual.LOSSES, dtypes)
+RESERVED = frozenset({kind for kind in FIELDS} | {f.name for fs in FIELDS.values() for f in fs}
+                     | {c for fs in FIELDS.values() for f in fs for c in f.choices}
+                     | {"lm", "gn", "dogleg", "bfgs", "rgb", "lab", "robust", "float32",
+                        "float64", "smooth", "flat", "phong", "front", "back"})
+
+
+def material_names(tree) -> tuple[str, ...]:
+    """The material names a program's arguments hold: the keys of every `materials` dict in
+    `tree`, in the order its leaves meet them (a dict's keys sorted)."""
+    names: list[str] = []
+    paths = jax.tree_util.tree_flatten_with_path(jax.tree_util.tree_unflatten(
+        tree, [0] * tree.num_leaves))[0]
+    for path, _ in paths:
+        for a, b in zip(path, path[1:]):
+            if getattr(a, "name", getattr(a, "key", None)) == "materials" and \
+                    isinstance(b, jax.tree_util.DictKey) and b.key not in names:
+                names.append(b.key)
+    return tuple(names)
+
+
+def canonical(text: str, names: tuple[str, ...]) -> str:
+    """`text` (a program key's repr) with each material name, quoted as repr quotes it,
+    replaced by its place in `names`: programs of scenes whose materials are named otherwise
+    (every reference folder names its own) are one program. A name that is also a word of
+    the key's own (a field, a solver, a loss) is left as it is, so two keys become one only
+    where they differ in material names alone."""
+    if any(not isinstance(n, str) or n in RESERVED or not n.isidentifier() for n in names):
+        return text
+    for i, name in enumerate(names):
+        text = text.replace(repr(name), f"'<material {i}>'")
+    return text
+
+
 def _key(fn, static, tree, leaves) -> tuple:
-    return (fn.__module__, fn.__qualname__, static, tree, _signature(leaves))
+    """A program's identity: fn, `static` and the argument tree (material names by their
+    place, `canonical`), the leaves' shapes and dtypes."""
+    names = material_names(tree)
+    return (fn.__module__, fn.__qualname__, canonical(repr(static), names),
+            canonical(repr(tree), names), _signature(leaves))
 
 
 def _build(fn, static, tree, leaves, key, persist: bool):
@@ -102,7 +144,24 @@ def _build(fn, static, tree, leaves, key, persist: bool):
         program = jax.jit(flat)
     else:
         program = jax.jit(_exported(flat, kept, key, leaves).call)
-    return program.lower(*leaves).compile()
+    exe = program.lower(*leaves).compile()
+    if material_names(exe.out_tree):
+        raise TypeError(f"{fn.__qualname__}: a program's outputs must hold no material names "
+                        "(its key names materials by their place: scenes named otherwise "
+                        "share it); return the leaves")
+    return exe
+
+
+def bucket(n: int, least: int = 1, per_octave: int = 1) -> int:
+    """The size a program for n items is built with: the next of least · 2^(k / per_octave),
+    rounded up to an integer (per_octave 1: powers of two; 4: steps of at most 19%). Inputs
+    padded to it give problems of similar size one shape, and so one program."""
+    size = least
+    k = 0
+    while size < n:
+        k += 1
+        size = math.ceil(least * 2 ** (k / per_octave))
+    return size
 
 
 def compiled(fn, static, *args, persist: bool = True):
