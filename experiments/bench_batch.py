@@ -5,6 +5,7 @@ many fits of one scene, one after another against one batch.
                                       [--scene examples/references/masonry/scene.toml]
     python experiments/bench_batch.py --section many [--trials 1 4 16 64] [--lockstep 1 all]
                                       [--sequential-max 64]
+    python experiments/bench_batch.py --section refset [--before /tmp/before]
 
 stages: `calib.fit.fit` of the scene (the default free set), in a fresh process per code tree
 (this checkout, and with --before another checkout of the project, e.g. a
@@ -26,6 +27,9 @@ JAX reports for them, on any thread: a program compiled ahead on the background 
 in the stage that runs meanwhile) and *run* (the rest). The trees' fitted values and the largest
 difference between them are reported too. Figures go to --out (JSON) and stdout as a table.
 
+refset: the reference set's 8 display folders as one `calib fit` sweep, cold (a fresh cache
+folder) and warm, per code tree, with the fitted values compared.
+
 many: noise trials of the scene's fitted targets (each view's target plus Gaussian noise of
 --sigma, in its stored values: linear radiance for the references, clipped at 0), fitted in a
 fresh process without a persistent compilation cache (experiments/bench_many.py). One fit
@@ -41,6 +45,7 @@ extrapolated from the largest N it ran, at its per-fit run time (marked).
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
 import re
@@ -287,6 +292,50 @@ def imports_table(out: dict) -> str:
 
 
 # --------------------------------------------------------------------------- many
+REFSET = ("masonry", "concrete", "aluminum_polished", "aluminum_brushed", "wood", "steel",
+          "building", "frame")
+
+
+def refset_tree(tree: Path) -> dict:
+    """The 8 display folders as one `calib fit` sweep in a fresh process with `tree` first on
+    the path: cold (an empty cache folder), then warm (the same cache, another OUTDIR)."""
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "PYTHONPATH": str(tree), "CALIB_CACHE": f"{tmp}/cache"}
+        scenes = [str(tree / "examples" / "references" / f / "scene.toml") for f in REFSET]
+        for run in ("cold", "warm"):
+            t0 = time.perf_counter()
+            proc = subprocess.run([sys.executable, "-m", "calib.cli", "fit", *scenes, "-o",
+                                   f"{tmp}/{run}/", "--quiet"], env=env, cwd=tree,
+                                  capture_output=True, text=True, check=False)
+            wall = time.perf_counter() - t0
+            with open(f"{tmp}/{run}/results.csv", newline="") as f:
+                rows = list(csv.DictReader(f))
+            out[run] = {"wall_s": wall, "rc": proc.returncode,
+                        "values": {f"{r['scene']} {r['parameter']}": float(r["value"])
+                                   for r in rows},
+                        "stderr": {f"{r['scene']} {r['parameter']}": float(r["stderr"] or "nan")
+                                   for r in rows}}
+            print(f"  {tree}: {run} {wall:.1f} s, rc {proc.returncode}", flush=True)
+    return out
+
+
+def section_refset(a) -> dict:
+    """The reference set as a sweep, this checkout and --before side by side; and where the
+    fitted values differ, by how many standard errors."""
+    trees = {"after": ROOT} | ({"before": a.before.resolve()} if a.before else {})
+    out = {name: refset_tree(tree) for name, tree in trees.items()}
+    if a.before:
+        v0, v1, se = (out["before"]["cold"]["values"], out["after"]["cold"]["values"],
+                      out["before"]["cold"]["stderr"])
+        z = [abs(v1[k] - v0[k]) / se[k] for k in v0 if se[k] > 0]
+        out["largest_difference_in_stderr"] = max(z, default=0.0)
+        out["moved"] = sorted({k.split()[0] for k in v0 if v1[k] != v0[k]})
+        print(f"  values moved in {out['moved'] or 'no folder'}, at most "
+              f"{out['largest_difference_in_stderr']:.3f} standard errors", flush=True)
+    return out
+
+
 def section_many(a) -> dict:
     """The loop of fits against the batch (experiments/bench_many.py)."""
     from bench_many import section
@@ -296,7 +345,7 @@ def section_many(a) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--section", choices=("stages", "imports", "many"), nargs="+",
+    ap.add_argument("--section", choices=("stages", "imports", "many", "refset"), nargs="+",
                     default=["stages", "imports"])
     ap.add_argument("--scene", type=Path, default=SCENE)
     ap.add_argument("--before", type=Path, help="another checkout to time side by side")
