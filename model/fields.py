@@ -21,7 +21,8 @@ import math
 from dataclasses import dataclass
 
 MAX_LIGHTS = 8     # GL_LIGHT0..GL_LIGHT7
-COLOR = ("interval", 0.0, 1.0)
+COLOR = ("interval", 0.0, 1.0)     # a material's reflectance
+INTENSITY = ("lower", 0.0)         # a light's color: GL bounds neither, a light may be brighter than 1
 EXPONENT = ("log1p", 0.0, 128.0)
 
 
@@ -101,8 +102,8 @@ class Field:
         return self.default0 if index == 0 and self.default0 is not None else self.default
 
 
-def _color(name: str, default, default0=None, key=None) -> Field:
-    return Field(name, "rgba", f"GL_{name.upper()}", default, bound=COLOR, key=key,
+def _color(name: str, default, default0=None, key=None, bound=COLOR) -> Field:
+    return Field(name, "rgba", f"GL_{name.upper()}", default, bound=bound, key=key,
                  default0=default0)
 
 
@@ -120,9 +121,9 @@ FIELDS: dict[str, tuple[Field, ...]] = {
     "light": (
         Field("enabled", "bool", None, True),
         Field("frame", "str", None, "world", choices=("world", "eye")),
-        _color("ambient", _BLACK),
-        _color("diffuse", _BLACK, _WHITE),
-        _color("specular", _BLACK, _WHITE, key="specular"),
+        _color("ambient", _BLACK, bound=INTENSITY),
+        _color("diffuse", _BLACK, _WHITE, bound=INTENSITY),
+        _color("specular", _BLACK, _WHITE, key="specular", bound=INTENSITY),
         Field("position", "xyzw", "GL_POSITION", (0.0, 0.0, 1.0, 0.0)),
         Field("spot_direction", "xyz", "GL_SPOT_DIRECTION", (0.0, 0.0, -1.0)),
         Field("spot_exponent", "", "GL_SPOT_EXPONENT", 0.0, 0.0, 128.0, bound=EXPONENT,
@@ -133,14 +134,14 @@ FIELDS: dict[str, tuple[Field, ...]] = {
         Field("linear_attenuation", "", "GL_LINEAR_ATTENUATION", 0.0, **_ATTENUATION),
         Field("quadratic_attenuation", "", "GL_QUADRATIC_ATTENUATION", 0.0, **_ATTENUATION)),
     "light_model": (
-        Field("ambient", "rgba", "GL_LIGHT_MODEL_AMBIENT", (0.2, 0.2, 0.2, 1.0), bound=COLOR),
+        Field("ambient", "rgba", "GL_LIGHT_MODEL_AMBIENT", (0.2, 0.2, 0.2, 1.0), bound=INTENSITY),
         Field("local_viewer", "bool", "GL_LIGHT_MODEL_LOCAL_VIEWER", False),
         Field("two_side", "bool", "GL_LIGHT_MODEL_TWO_SIDE", False)),
     # the thesis' five lights (model.rig): shared colors, placement, and attenuation rule
     "rig": (
-        _color("ambient", (0.5, 0.5, 0.5, 1.0)),
-        _color("diffuse", (0.8, 0.8, 0.8, 1.0)),
-        _color("specular", (0.3, 0.3, 0.3, 1.0), key="specular"),
+        _color("ambient", (0.5, 0.5, 0.5, 1.0), bound=INTENSITY),
+        _color("diffuse", (0.8, 0.8, 0.8, 1.0), bound=INTENSITY),
+        _color("specular", (0.3, 0.3, 0.3, 1.0), key="specular", bound=INTENSITY),
         Field("factors", "xyz", None, (1.05, 1.05, 0.85)),
         Field("view_scale", "", None, 1.0, 0.0, math.inf, bound=("positive",), key="attenuated"),
         Field("attenuation", "", None, None, **_ATTENUATION),

@@ -6,14 +6,16 @@ fitted (model.fields: RGB of a color, xyz of a position, a scalar whole).
 
 Bounds are kept by reparameterization, `value = T(u)` with u unconstrained, the bound from
 model.fields:
-- an interval [lo, hi] (colors [0, 1], spot cutoff [0, 90]): the reflection (triangle wave)
+- an interval [lo, hi] (a material's colors [0, 1], spot cutoff [0, 90]): the reflection
+  (triangle wave)
   T(u) = lo + (hi−lo)·tri((u−lo)/(hi−lo)), tri(t) = t on [0, 1], 2−t on [1, 2], period 2.
   |dT/du| is constant, so a value starting on a bound moves off it, and the cost is smooth
   there (|u|² = u²).
 - an exponent in [0, 128] (shininess, spot exponent): the same reflection of t in [0, 1], then
   T = expm1(t·log 129). A highlight's width goes with 1/√s, so equal steps in t are equal
   changes of shape; dT/dt = log 129 at 0, so s = 0 is not stuck either.
-- a lower bound 0 (attenuation): T(u) = |u|, the same reflection.
+- a lower bound 0 (attenuation, a light's colors: GL bounds neither, and a light may be
+  brighter than 1): T(u) = |u|, the same reflection.
 - positive (view scale, exposure): T(u) = exp(u).
 """
 
