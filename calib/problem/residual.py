@@ -147,30 +147,30 @@ def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: 
         corner = frags.vertex[first]
     const += float(np.sum(w[:, None] * y ** 2) - np.sum(d ** 2))
     front = frags.front[slots]
-    A, d, corner, front = _padded(bucket(K, least=8, per_octave=4), A, d, corner, front)
+    A, d, corner, front = padded(bucket(K, least=8, per_octave=4), A, d, corner, front)
     return ViewData(geometry, np.asarray(eye, np.float64), np.asarray(center, np.float64), key,
                     sel, y, np.sqrt(w), A, d, corner, front, np.float64(const),
                     np.int64(counted.sum() * 3), linear, np.float64(weight), np.int32(index))
 
 
-def _padded(size: int, *arrays: np.ndarray) -> list[np.ndarray]:
-    """The reduced arrays (K, ...) padded with zero slots to `size` (A = 0, d = 0: rows of
-    zero; corner 0, front False: vertex 0, lit and never weighed). Views of other scenes
-    and masks with a similar number of triangles get one shape, and so share programs
-    (calib.solve.programs.bucket)."""
+def padded(size: int, *arrays: np.ndarray) -> list[np.ndarray]:
+    """Arrays (K, ...) padded with zeros along their first axis to `size`. For the reduced
+    arrays: A = 0, d = 0 (rows of zero), corner 0, front False (vertex 0, lit and never
+    weighed); views of other scenes and masks with a similar number of triangles then get
+    one shape, and so share programs (calib.solve.programs.bucket)."""
     return [np.concatenate([x, np.zeros((size - len(x),) + x.shape[1:], x.dtype)])
             for x in arrays]
 
 
 def slots_alike(views) -> tuple:
-    """The views with their reduced arrays padded (`_padded`) to the most triangle slots of
+    """The views with their reduced arrays padded (`padded`) to the most triangle slots of
     the views of their kind (Gouraud or flat): every view then has as many rows, so that the
     residual of scenes of similar size, stacked (calib.problem.batch), has one shape."""
     most: dict = {}
     for v in views:
         most[np.shape(v.A)[1:]] = max(most.get(np.shape(v.A)[1:], 0), len(v.A))
     return tuple(eqx.tree_at(lambda x: (x.A, x.d, x.corner, x.front), v,
-                             tuple(_padded(most[np.shape(v.A)[1:]], v.A, v.d, v.corner, v.front)))
+                             tuple(padded(most[np.shape(v.A)[1:]], v.A, v.d, v.corner, v.front)))
                  for v in views)
 
 

@@ -300,44 +300,26 @@ def solution_of(problem, solver: str, out, compile_s: float, run_s: float, start
     cost = float(r @ r)
     code = int(code)
     status = RESULT_NAMES[code] if code < len(RESULT_NAMES) else "failed"
-    stage = f"{solver}: {status} after {int(steps)} steps"
+    kink = False
     if code == 0 and not stationary(one_value_gain(values, r, J, params.bounds()),
                                      cost + problem.const, problem.n_values):
-        if on_kink(problem, values, r, J):
-            stage += KINK
-        else:
-            status = NOT_STATIONARY
-            stage = f"{solver}: {status} after {int(steps)} steps"
+        kink = on_kink(problem, values, r, J)
+        status = status if kink else NOT_STATIONARY
+    stage = f"{solver}: {status} after {int(steps)} steps" + (KINK if kink else "")
     return Solution(problem, values, state_of(params, values, problem.dtype), status,
                     status == "successful",
                     int(steps), compile_s, run_s, cost + problem.const,
                     start_cost + problem.const, solver, list(history), [stage], (r, J))
 
 
-def _state(groups: tuple, base: State, values: jax.Array) -> list:
-    """The leaves of the State with `values` in place (leaves: a program's outputs hold no
-    material names, calib.solve.programs)."""
-    return jax.tree_util.tree_leaves(Params(base, groups).state(values))
+def _state(groups: tuple, base: State, values: jax.Array) -> State:
+    return Params(base, groups).state(values)
 
 
 def state_of(params: Params, values, dtype) -> State:
     """The State with physical `values` (n,) in place (compiled: ~100 leaf updates; its
-    output, a State, is no plain tuple, so it is not kept across processes)."""
+    output, a State, is no plain tuple, so it is not kept across processes; it holds the
+    materials' names, so its key keeps them: calib.solve.programs.compiled's by_place)."""
     x = jnp.asarray(values, dtype)
-    leaves = compiled(_state, params.groups, params.base, x, persist=False)(params.base, x)
-    return jax.tree_util.tree_unflatten(_state_tree(params, x), leaves)
-
-
-_STATE_TREES: dict = {}
-
-
-def _state_tree(params: Params, x: jax.Array):
-    """The tree of `params.state(x)` (the per-view values a fit frees add leaves to its
-    base), found by tracing once per groups and base tree."""
-    key = (params.groups, jax.tree_util.tree_structure(params.base), x.shape, x.dtype)
-    if key not in _STATE_TREES:
-        if len(_STATE_TREES) >= 256:       # a long sweep's: kept bounded
-            _STATE_TREES.clear()
-        shape = jax.eval_shape(lambda b, v: Params(b, params.groups).state(v), params.base, x)
-        _STATE_TREES[key] = jax.tree_util.tree_structure(shape)
-    return _STATE_TREES[key]
+    return compiled(_state, params.groups, params.base, x, persist=False,
+                    by_place=False)(params.base, x)

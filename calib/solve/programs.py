@@ -125,15 +125,15 @@ def canonical(text: str, names: tuple[str, ...]) -> str:
     return text
 
 
-def _key(fn, static, tree, leaves) -> tuple:
-    """A program's identity: fn, `static` and the argument tree (material names by their
-    place, `canonical`), the leaves' shapes and dtypes."""
-    names = material_names(tree)
+def _key(fn, static, tree, leaves, by_place: bool = True) -> tuple:
+    """A program's identity: fn, `static` and the argument tree (by_place: material names by
+    their place, `canonical`), the leaves' shapes and dtypes."""
+    names = material_names(tree) if by_place else ()
     return (fn.__module__, fn.__qualname__, canonical(repr(static), names),
             canonical(repr(tree), names), _signature(leaves))
 
 
-def _build(fn, static, tree, leaves, key, persist: bool):
+def _build(fn, static, tree, leaves, key, persist: bool, by_place: bool = True):
     """Trace, lower and compile fn(static, *args) for `leaves` (arrays or their shapes)."""
     def flat(*xs):
         return fn(static, *jax.tree_util.tree_unflatten(tree, xs))
@@ -145,10 +145,10 @@ def _build(fn, static, tree, leaves, key, persist: bool):
     else:
         program = jax.jit(_exported(flat, kept, key, leaves).call)
     exe = program.lower(*leaves).compile()
-    if material_names(exe.out_tree):
-        raise TypeError(f"{fn.__qualname__}: a program's outputs must hold no material names "
-                        "(its key names materials by their place: scenes named otherwise "
-                        "share it); return the leaves")
+    if by_place and material_names(exe.out_tree):
+        raise TypeError(f"{fn.__qualname__}: its outputs hold material names, so its key must "
+                        "keep them (compiled(..., by_place=False)): scenes named otherwise "
+                        "would get this scene's names")
     return exe
 
 
@@ -164,14 +164,16 @@ def bucket(n: int, least: int = 1, per_octave: int = 1) -> int:
     return size
 
 
-def compiled(fn, static, *args, persist: bool = True):
+def compiled(fn, static, *args, persist: bool = True, by_place: bool = True):
     """fn(static, *args) compiled for args of this tree, shapes and dtypes; returns a callable
     taking the same args. `static` must be hashable and have an exact repr (tuples, numbers,
     strings, frozen dataclasses of those); fn's outputs a tuple or dict of arrays. persist:
-    False for a program that cannot be serialized (one holding a host callback). A program
-    being compiled `ahead` is waited for."""
+    False for a program that cannot be serialized (one holding a host callback). by_place:
+    the key names materials by their place (`canonical`), so scenes named otherwise share the
+    program; False for one whose outputs hold the names. A program being compiled `ahead` is
+    waited for."""
     leaves, tree = jax.tree_util.tree_flatten(args)
-    key = _key(fn, static, tree, leaves)
+    key = _key(fn, static, tree, leaves, by_place)
     with _LOCK:
         exe = _MEMORY.get(key)
         pending = _PENDING.pop(key, None) if exe is None else None
@@ -183,7 +185,7 @@ def compiled(fn, static, *args, persist: bool = True):
         except Exception:  # noqa: BLE001  (compiled again here, where its error belongs)
             exe = None
         if exe is None:
-            exe = _build(fn, static, tree, leaves, key, persist)
+            exe = _build(fn, static, tree, leaves, key, persist, by_place)
         with _LOCK:
             _MEMORY[key] = exe
             while len(_MEMORY) > MAX_PROGRAMS:

@@ -46,7 +46,8 @@ from model.render import vertex_colors
 
 from ..problem.batch import each, stack
 from ..problem.params import Params
-from ..problem.residual import rows as plain_rows, view_lighting
+from ..problem.residual import padded, view_lighting
+from ..problem.residual import rows as plain_rows
 from .bounded import bounded_lstsq
 from .jacobian import columns
 from .rows import Config, config, structure_of
@@ -132,11 +133,10 @@ def reduce_sample(view, shown: np.ndarray, usable: np.ndarray, member) -> tuple:
                            is_leaf=lambda x: x is None)
     # padded to the view's visible triangles (zero statistics): the shapes, and so the
     # program, do not change with the sample or the mask (the profiles after an outlier refit)
-    pad = lambda x: np.concatenate([x, np.zeros((visible - K,) + x.shape[1:], x.dtype)])
     visible = max(len(np.unique(np.asarray(frags.tri))), K)
-    return ScanView(geometry, view.eye, view.center, view.key, pad(corner.astype(np.int32)),
-                    pad(np.asarray(frags.front)[slots]), pad(G), pad(b), pad(G0), pad(b0),
-                    pad(member.astype(np.float64)), view.index), yy
+    return ScanView(geometry, view.eye, view.center, view.key,
+                    *padded(visible, corner.astype(np.int32), np.asarray(frags.front)[slots], G,
+                            b, G0, b0, member.astype(np.float64)), view.index), yy
 
 
 def _segment_sum(ids: np.ndarray, k: int, x: np.ndarray) -> np.ndarray:

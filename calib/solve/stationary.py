@@ -46,15 +46,21 @@ def one_value_gain(values: np.ndarray, r: np.ndarray, J: np.ndarray, bounds) -> 
     0 at a stationary point of the bounded problem (its first-order conditions): what
     `stationary` checks a solver's "successful" against."""
     values, r, J = (np.asarray(x, np.float64) for x in (values, r, J))
-    lo, hi = (np.asarray(b, np.float64) for b in zip(*bounds))
-    with np.errstate(invalid="ignore"):
-        span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
-        g = J.T @ r                          # ½ ∂Σr²/∂values
-        held = ((values <= lo + AT_BOUND * span) & (g > 0)) | \
-            ((values >= hi - AT_BOUND * span) & (g < 0))
+    g = J.T @ r                              # ½ ∂Σr²/∂values
+    held = _held(values, g, bounds)
     norm2 = np.sum(J * J, axis=0)
     gain = np.where(held | (norm2 <= 0), 0.0, g * g / np.where(norm2 > 0, norm2, 1.0))
     return float(np.max(gain, initial=0.0))
+
+
+def _held(values: np.ndarray, g: np.ndarray, bounds) -> np.ndarray:
+    """(n,) bool: the values on a bound whose descent (-g, g = ½ ∂Σr²/∂values) points out of
+    range, which the bound holds where they are."""
+    lo, hi = (np.asarray(b, np.float64) for b in zip(*bounds))
+    with np.errstate(invalid="ignore"):
+        span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
+        return ((values <= lo + AT_BOUND * span) & (g > 0)) | \
+            ((values >= hi - AT_BOUND * span) & (g < 0))
 
 
 def stationary(gain: float, cost: float, n_values: int = 1) -> bool:
@@ -71,12 +77,8 @@ def _moves(values: np.ndarray, r: np.ndarray, J: np.ndarray, bounds) -> list[np.
     """The directions `trials` tries (each its model-optimal length): every value that the
     gradient does not hold on a bound, alone; then the Gauss–Newton step and steepest descent
     over those values together."""
-    lo, hi = (np.asarray(b, np.float64) for b in zip(*bounds))
-    span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
     g = J.T @ r
-    held = ((values <= lo + AT_BOUND * span) & (g > 0)) | \
-        ((values >= hi - AT_BOUND * span) & (g < 0))
-    free = ~held & (np.sum(J * J, axis=0) > 0) & (g != 0)
+    free = ~_held(values, g, bounds) & (np.sum(J * J, axis=0) > 0) & (g != 0)
     moves = []
     for i in np.flatnonzero(free):
         d = np.zeros_like(values)
