@@ -172,8 +172,8 @@ def test_a_fit_to_an_srgb_frame_recovers_the_materials_and_keeps_the_key(gl, tmp
     """Both materials' diffuse colors and shininess from OpenGL's defaults (0.8, 0) to Mesa's
     8-bit frame drawn into an sRGB framebuffer. The start's shininess scan projects the colors
     out through the encoding (several Gauss–Newton steps: one from colors of 1e-3 would land
-    near y/12.92); the solve uses the per-pixel residual (the per-triangle reduction does not
-    hold for encoded pixels). Colors within 0.01, shininess within 5%; FITTED.toml keeps the
+    near y/12.92); the solve runs on the per-triangle reduction taken at each point
+    (calib.problem.encoded). Colors within 0.01, shininess within 5%; FITTED.toml keeps the
     key."""
     doc = scene_of(viewport=SMALL, render=ON)
     path = tmp_path / "scene.toml"
@@ -184,7 +184,7 @@ def test_a_fit_to_an_srgb_frame_recovers_the_materials_and_keeps_the_key(gl, tmp
                  ["materials.*.diffuse", "materials.*.shininess"], targets=[target],
                  outliers=False, profile=False)
     true = Params(make_state(truth), result.problem.params.groups).start_values()
-    assert result.success and not result.problem.reduce
+    assert result.success and result.problem.reduce
     labels = result.diagnosis.labels
     for label, start, v, t in zip(labels, result.start, result.values, true):
         if label.endswith("shininess"):

@@ -18,6 +18,8 @@ import equinox as eqx
 import jax
 import numpy as np
 
+from .encoded import slot_rows
+
 
 class Batch(eqx.Module):
     """ViewData of one structure stacked along a leading axis B; per view (static): its
@@ -33,8 +35,7 @@ def view_rows(view) -> int:
     """The residual rows of one (unstacked) view: its triangle slots' (reduced: sel is None)
     or its counted fragments' three channels."""
     if view.sel is None:
-        a = np.shape(view.A)
-        return a[0] * a[1] * 3
+        return len(view.corner) * slot_rows(view) * 3
     return len(view.sel) * 3
 
 

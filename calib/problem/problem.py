@@ -151,7 +151,7 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
 
     targets/masks: per fitted view (the views not held out), arrays or image paths (default:
     the views' target/mask files). reduce: the per-triangle reduction (default: wherever it is
-    exact: loss "rgb", Gouraud or flat shading, no sRGB framebuffer, no fitted exposure). prior: a State whose
+    exact: loss "rgb", Gouraud or flat shading, no fitted exposure). prior: a State whose
     values the fit is pulled toward with weight `prior_weight` (per component, in the units of
     the residual), to fix a gauge the images cannot fix. generic: shade with `generic_key`
     (every enabled light runs its spot, attenuation and highlight code) instead of the scene's
@@ -194,13 +194,11 @@ def setup(scene: Scene, free: list[str], tie: list[str] = (), targets=None, mask
 def reduction(scenes: list, loss: str, exposed: set, reduce: bool | None) -> bool:
     """Whether a fit of `scenes` runs on the per-triangle reduction: `reduce` where given
     (FitError where it is not exact), else wherever it is exact (loss "rgb", Gouraud or flat
-    shading written as it is, no fitted exposure: `exposed` holds the views whose is free)."""
-    exact = (loss == "rgb" and not exposed and
-             all(s.shade_model != "phong" and not s.framebuffer_srgb for s in scenes))
+    shading, no fitted exposure: `exposed` holds the views whose is free)."""
+    exact = loss == "rgb" and not exposed and all(s.shade_model != "phong" for s in scenes)
     if reduce and not exact:
         raise FitError("the per-triangle reduction is exact only for the quadratic loss 'rgb', "
-                       "Gouraud or flat shading written as it is (no framebuffer_srgb) and "
-                       "fixed exposures; use the full residual")
+                       "Gouraud or flat shading and fixed exposures; use the full residual")
     return exact if reduce is None else reduce
 
 

@@ -12,13 +12,14 @@ three clamped corner colors, so per channel
 With G = Q Λ Qᵀ the rows r = Λ^½ Qᵀ c − Λ^-½ Qᵀ b (three per channel) have ‖r‖² equal to that
 cost minus a constant, so the reduced residual has the same minimizer and the same JᵀJ as the
 full one, at a length that does not grow with the image. A flat triangle reduces to one row per
-channel, √W (c − ȳ). What the reduction cannot take keeps the full residual: non-quadratic
-losses (ΔE00, robust), per-fragment lighting ("phong": a pixel's color is no mix of vertex
-colors), an sRGB framebuffer (GL_FRAMEBUFFER_SRGB: a pixel stores sRGB(β·c), no linear
-function of the corner colors), and a linear target whose exposure is fitted (its display
-values move with it). GL's clamp is no such case: it acts on each vertex color before
-interpolation, so the corner colors c are clamped and the pixel stays linear in them; the
-sRGB encoding acts after interpolation, per fragment.
+channel, √W (c − ȳ). An sRGB framebuffer (GL_FRAMEBUFFER_SRGB: a pixel stores sRGB(β·c), no
+linear function of the corner colors) is reduced per triangle at each point instead
+(calib.problem.encoded: the same cost, JᵀJ and Jᵀr as its pixels' rows). What neither
+reduction takes keeps the full residual: non-quadratic losses (ΔE00, robust), per-fragment
+lighting ("phong": a pixel's color is no mix of vertex colors), and a linear target whose
+exposure is fitted (its display values move with it). GL's clamp is no such case: it acts on
+each vertex color before interpolation, so the corner colors c are clamped and the pixel stays
+linear in them; the sRGB encoding acts after interpolation, per fragment.
 
     spec = Spec(params.groups, "rgb", reduce=True, dtype="float64")
     r = rows(spec, values, (views, base_state, prior))      # (rows,), traced or not
@@ -40,6 +41,7 @@ from model.state import Lighting
 from ..solve.programs import bucket
 from .color import delta_e_2000_srgb_terms
 from .batch import each
+from .encoded import encoded_rows, pixel_arrays
 from .params import Params, batch_lights, view_lights
 from .targets import Target, to_display
 
@@ -67,7 +69,9 @@ class ViewData(eqx.Module):
     reduced: A (K, 3, 3) [row, corner], d (K, 3, 3) [row, channel], corner (K, 3) vertex ids,
     front (K,) bool — or for flat shading A (K, 1, 1) = √W, corner (K, 1) provoking vertex;
     const: the cost of counted pixels the reduced rows leave out (uncovered ones included);
-    n_values: counted pixel channels (the number of observations).
+    n_values: counted pixel channels (the number of observations). Where the framebuffer
+    encodes (calib.problem.encoded), A (K, 0, R) and d (K, 0, 3) are empty and slot (Q,),
+    beta (Q, R) name each counted fragment's slot and its weights on the slot's corners.
 
     `reduced()` leaves out the per-fragment arrays (the counted ones and the geometry's
     fragments), which the reduced rows do not read: the reduced solve receives only what
@@ -89,11 +93,20 @@ class ViewData(eqx.Module):
     linear: np.ndarray | None = None
     weight: np.ndarray = 1.0
     index: np.ndarray = 0
+    slot: np.ndarray | None = None
+    beta: np.ndarray | None = None
 
     def reduced(self) -> "ViewData":
-        return eqx.tree_at(lambda v: (v.sel, v.target, v.sqrt_w, v.linear, v.geometry.frags,
-                                      v.geometry.flat_vertex), self, (None,) * 6,
-                           is_leaf=lambda x: x is None)
+        out = eqx.tree_at(lambda v: (v.sel, v.linear, v.geometry.frags, v.geometry.flat_vertex),
+                          self, (None,) * 4, is_leaf=lambda x: x is None)
+        if self.slot is None:
+            return eqx.tree_at(lambda v: (v.target, v.sqrt_w), out, (None, None),
+                               is_leaf=lambda x: x is None)
+        # an encoding view's pixels, padded with weight 0 (to a few sizes: views of other
+        # scenes and masks with a similar count share one program)
+        size = bucket(len(self.slot), least=64, per_octave=4)
+        return eqx.tree_at(lambda v: (v.target, v.sqrt_w, v.slot, v.beta), out,
+                           tuple(padded(size, self.target, self.sqrt_w, self.slot, self.beta)))
 
 
 def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: Target,
@@ -125,7 +138,14 @@ def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: 
     inv = np.searchsorted(slots, tri)
     K = len(slots)
     first = _first_index(frags.tri, slots)
-    if geometry.flat_vertex is not None:
+    slot = beta = None
+    if geometry.srgb and not geometry.phong:
+        flat = geometry.flat_vertex is not None
+        slot, beta = pixel_arrays(frags, sel, inv, flat)
+        R = beta.shape[1]
+        A, d = np.zeros((K, 0, R)), np.zeros((K, 0, 3))
+        corner = geometry.flat_vertex[first][:, None] if flat else frags.vertex[first]
+    elif geometry.flat_vertex is not None:
         Wt = np.bincount(inv, w, K)
         ybar = np.stack([np.bincount(inv, w * y[:, c], K) for c in range(3)], 1) \
             / np.where(Wt > 0, Wt, 1.0)[:, None]
@@ -145,12 +165,14 @@ def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: 
         A = root[:, :, None] * np.transpose(Q, (0, 2, 1))
         d = inv_root[:, :, None] * np.einsum("kji,kjc->kic", Q, b)
         corner = frags.vertex[first]
-    const += float(np.sum(w[:, None] * y ** 2) - np.sum(d ** 2))
+    if slot is None:
+        const += float(np.sum(w[:, None] * y ** 2) - np.sum(d ** 2))
     front = frags.front[slots]
     A, d, corner, front = padded(bucket(K, least=8, per_octave=4), A, d, corner, front)
     return ViewData(geometry, np.asarray(eye, np.float64), np.asarray(center, np.float64), key,
                     sel, y, np.sqrt(w), A, d, corner, front, np.float64(const),
-                    np.int64(counted.sum() * 3), linear, np.float64(weight), np.int32(index))
+                    np.int64(counted.sum() * 3), linear, np.float64(weight), np.int32(index),
+                    slot, beta)
 
 
 def padded(size: int, *arrays: np.ndarray) -> list[np.ndarray]:
@@ -217,13 +239,16 @@ def shown(view: ViewData, state, dtype) -> jnp.ndarray:
 
 
 def reduced_rows(view: ViewData, state, dtype) -> jnp.ndarray:
-    """The reduced residual of one view: (K·rows·3,), same minimizer and JᵀJ as the full."""
+    """The reduced residual of one view: (K·rows·3,), same minimizer and JᵀJ as the full
+    (where the framebuffer encodes, the same cost, JᵀJ and Jᵀr at every point)."""
     front, back = vertex_colors(view.geometry, view_lighting(view, state), view.key, dtype)
     table, corner = front, jnp.asarray(view.corner)
     if back is not None:
         table = jnp.concatenate([front, back])
         corner = corner + front.shape[0] * ~jnp.asarray(view.front)[:, None]
     c = table[corner]
+    if view.slot is not None:
+        return encoded_rows(view, c, dtype).reshape(-1)
     r = jnp.einsum("kjc,kcn->kjn", jnp.asarray(view.A, dtype), c) - jnp.asarray(view.d, dtype)
     return r.reshape(-1)
 

@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..problem.encoded import slot_rows
 from ..solve import linearize, profiles
 from .errors import image_errors
 
@@ -111,8 +112,7 @@ def row_clusters(problem) -> np.ndarray:
     out, offset = [], 0
     for view in problem.views:
         if problem.reduce:
-            k, rows = np.asarray(view.A).shape[:2]
-            ids = np.repeat(np.arange(k), rows * 3)
+            ids = np.repeat(np.arange(len(view.corner)), slot_rows(view) * 3)
         else:
             tri = np.asarray(view.geometry.frags.tri)[np.asarray(view.sel)]
             _, ids = np.unique(tri, return_inverse=True)

@@ -29,6 +29,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..problem.encoded import slot_rows
+
 
 def touches(params) -> tuple:
     """Per value (n,): the (sorted) material names whose rows it can move, or None (every
@@ -44,7 +46,7 @@ def touches(params) -> tuple:
 
 def rows_per_unit(view, reduce: bool) -> int:
     """Residual rows per unit: a triangle slot's 3·rows (reduced), a fragment's 3 channels."""
-    return int(np.shape(view.A)[-2]) * 3 if reduce else 3
+    return slot_rows(view) * 3 if reduce else 3
 
 
 def unit_materials(view, reduce: bool, xp=np):
