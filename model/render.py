@@ -52,12 +52,6 @@ class ViewGeometry(eqx.Module):
     phong: bool = eqx.field(static=True, default=False)
     srgb: bool = eqx.field(static=True, default=False)
 
-    @property
-    def vertex_mix(self) -> bool:
-        """Whether a pixel's stored value is a mix of its triangle's vertex colors (Gouraud or
-        flat shading written as it is): what the per-triangle reductions of a fit need."""
-        return not self.phong and not self.srgb
-
 
 def prepare(scene: Scene, view: int = 0) -> ViewGeometry:
     """Rasterize view `view` of `scene` (its own geometry, `Scene.mesh_for`) once and keep only

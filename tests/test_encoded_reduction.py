@@ -96,3 +96,25 @@ def test_a_fit_on_the_reduction_ends_where_the_per_pixel_fit_ends(name, tmp_path
     assert reduced.problem.reduce and not pixels.problem.reduce
     assert reduced.solution.status == pixels.solution.status == "successful"
     np.testing.assert_allclose(reduced.values, pixels.values, rtol=1e-6, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["two_sided", "flat"])
+def test_the_shininess_scan_on_triangle_statistics_matches_its_pixel_rows(name, tmp_path,
+                                                                            monkeypatch):
+    """The start's scan and the profiles, from statistics taken at each pass, against the
+    same scan on the sample's per-pixel rows. (Not on the clamped case: there the profile's
+    lowest shininess values saturate the highlight, and which colors its bounded steps keep
+    turns on rounding, between runs of either form.)"""
+    import dataclasses
+
+    from calib.solve import scan, start
+
+    reduced, _ = _problems(name, tmp_path)
+    values = start.initial_values(reduced)
+    found = start.profiles(reduced, values)
+    monkeypatch.setattr(start, "plan_of",
+                        lambda *a: dataclasses.replace(scan.plan_of(*a), reduced=False))
+    np.testing.assert_allclose(values, start.initial_values(reduced), rtol=1e-9, atol=1e-12)
+    for mine, rows_of in zip(found, start.profiles(reduced, values), strict=True):
+        np.testing.assert_allclose(mine.cost, rows_of.cost, rtol=1e-9)
+        np.testing.assert_allclose(mine.colors, rows_of.colors, rtol=1e-8, atol=1e-10)

@@ -138,11 +138,11 @@ def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: 
     inv = np.searchsorted(slots, tri)
     K = len(slots)
     first = _first_index(frags.tri, slots)
-    slot = beta = None
+    encoded = None     # (slot, beta) of the counted fragments where the framebuffer encodes
     if geometry.srgb and not geometry.phong:
         flat = geometry.flat_vertex is not None
-        slot, beta = pixel_arrays(frags, sel, inv, flat)
-        R = beta.shape[1]
+        encoded = pixel_arrays(frags, sel, inv, flat)
+        R = encoded[1].shape[1]
         A, d = np.zeros((K, 0, R)), np.zeros((K, 0, 3))
         corner = geometry.flat_vertex[first][:, None] if flat else frags.vertex[first]
     elif geometry.flat_vertex is not None:
@@ -165,14 +165,14 @@ def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: 
         A = root[:, :, None] * np.transpose(Q, (0, 2, 1))
         d = inv_root[:, :, None] * np.einsum("kji,kjc->kic", Q, b)
         corner = frags.vertex[first]
-    if slot is None:
+    if encoded is None:
         const += float(np.sum(w[:, None] * y ** 2) - np.sum(d ** 2))
     front = frags.front[slots]
     A, d, corner, front = padded(bucket(K, least=8, per_octave=4), A, d, corner, front)
     return ViewData(geometry, np.asarray(eye, np.float64), np.asarray(center, np.float64), key,
                     sel, y, np.sqrt(w), A, d, corner, front, np.float64(const),
                     np.int64(counted.sum() * 3), linear, np.float64(weight), np.int32(index),
-                    slot, beta)
+                    *(encoded or (None, None)))
 
 
 def padded(size: int, *arrays: np.ndarray) -> list[np.ndarray]:

@@ -26,8 +26,11 @@ barycentrics, every sum over a triangle's pixels is one over its statistics, per
 with D = ∂C/∂v_c by forward mode at the visible vertices (columns of different materials share
 a tangent: a vertex reads its own material's): the same numbers as the rows' (calib.problem.
 residual's reduction, with a channel mask), at the cost of the mesh instead of the pixels.
-Per-fragment lighting ("phong") and an sRGB framebuffer (a pixel stores sRGB of the mix) have
-no such statistics and keep the rows.
+Where the framebuffer encodes (a pixel stores V(β·C), V the sRGB curve), the statistics are
+taken at each pass from the sample's pixels, values only (calib.problem.encoded): with
+s_p = √w_p V'(β_p·C) and r_p = √w_p (V(β_p·C) − y_p), G_tc = Σ_p u_pc s_pc² β_p β_pᵀ, the
+gradient's Σ_p u_pc s_pc r_pc β_p and the cost Σ_p |r_p|². Per-fragment lighting ("phong")
+has no such statistics and keeps the rows.
 
     costs, values = run_scan(problem, plan, grid, values, steps, from_small)
 """
@@ -41,12 +44,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from model.framebuffer import srgb_encode
 from model.lighting import LightingKey
 from model.render import vertex_colors
 
 from ..problem.batch import each, stack
 from ..problem.params import Params
 from ..problem.residual import padded, view_lighting
+from .programs import bucket
 from ..problem.residual import rows as plain_rows
 from .bounded import bounded_lstsq
 from .jacobian import columns
@@ -81,14 +86,16 @@ def plan_of(problem, scanned, all_colors) -> ScanPlan:
     return ScanPlan(config(problem), tuple(as_tuple(s) for s, _ in scanned),
                     tuple(as_tuple(c) for _, c in scanned), blocks,
                     as_tuple(np.concatenate([np.asarray(c, int) for c in all_colors] or [[]])),
-                    problem.views[0].geometry.vertex_mix, channels)
+                    not problem.views[0].geometry.phong, channels)
 
 
 class ScanView(eqx.Module):
     """One view's sample reduced per triangle (the module's statistics): its geometry (no
     fragments), eye, center and key; corner (K, R) vertex ids, front (K,), G (K, 3, R, R),
     b (K, 3, R), G0 (K, R, R), b0 (K, 3, R), member (K, P) 1 where the triangle is one of
-    scanned group p's faces; index: the view's among the scene's (its own light values)."""
+    scanned group p's faces; index: the view's among the scene's (its own light values).
+    Where the framebuffer encodes, G, b, G0, b0 are None and the sample's pixels are kept:
+    slot (Q,) their triangle, beta (Q, R), target (Q, 3), sqrt_w (Q,), usable (Q, 3)."""
 
     geometry: object
     eye: np.ndarray
@@ -102,6 +109,11 @@ class ScanView(eqx.Module):
     b0: np.ndarray
     member: np.ndarray
     index: np.ndarray = 0
+    slot: np.ndarray | None = None
+    beta: np.ndarray | None = None
+    target: np.ndarray | None = None
+    sqrt_w: np.ndarray | None = None
+    usable: np.ndarray | None = None
 
 
 def reduce_sample(view, shown: np.ndarray, usable: np.ndarray, member) -> tuple:
@@ -118,25 +130,35 @@ def reduce_sample(view, shown: np.ndarray, usable: np.ndarray, member) -> tuple:
         beta, corner = np.ones((len(sel), 1)), np.asarray(flat)[sel][first][:, None]
     else:
         beta, corner = np.asarray(frags.bary)[sel], np.asarray(frags.vertex)[sel][first]
-    outer = beta[:, :, None] * beta[:, None, :]
-    uw = usable * w[:, None]
-    total = lambda x: _segment_sum(inv, K, x)
-    G = total(uw[:, :, None, None] * outer[:, None])
-    b = total((uw * shown)[:, :, None] * beta[:, None, :])
-    G0 = total(w[:, None, None] * outer)
-    b0 = total((w[:, None] * shown)[:, :, None] * beta[:, None, :])
     code = np.zeros(K, int)
     code[inv] = face_codes(view, sel)
     member = member(view, code)
-    yy = (w * np.sum(shown ** 2, axis=1)) @ member[inv]
-    geometry = eqx.tree_at(lambda g: (g.frags, g.flat_vertex), view.geometry, (None, None),
-                           is_leaf=lambda x: x is None)
     # padded to the view's visible triangles (zero statistics): the shapes, and so the
     # program, do not change with the sample or the mask (the profiles after an outlier refit)
     visible = max(len(np.unique(np.asarray(frags.tri))), K)
-    return ScanView(geometry, view.eye, view.center, view.key,
-                    *padded(visible, corner.astype(np.int32), np.asarray(frags.front)[slots], G,
-                            b, G0, b0, member.astype(np.float64)), view.index), yy
+    pixels = {}
+    if view.geometry.srgb:      # statistics taken at each pass (_triangle_terms)
+        G = b = G0 = b0 = None
+        yy = np.zeros(member.shape[1])
+        pixels = dict(zip(("slot", "beta", "target", "sqrt_w", "usable"), padded(
+            bucket(len(sel), least=64, per_octave=4), inv.astype(np.int32), beta,
+            np.asarray(shown, np.float64), np.sqrt(w), np.asarray(usable, bool))))
+    else:
+        outer = beta[:, :, None] * beta[:, None, :]
+        uw = usable * w[:, None]
+        total = lambda x: _segment_sum(inv, K, x)
+        G = total(uw[:, :, None, None] * outer[:, None])
+        b = total((uw * shown)[:, :, None] * beta[:, None, :])
+        G0 = total(w[:, None, None] * outer)
+        b0 = total((w[:, None] * shown)[:, :, None] * beta[:, None, :])
+        yy = (w * np.sum(shown ** 2, axis=1)) @ member[inv]
+        G, b, G0, b0 = padded(visible, G, b, G0, b0)
+    geometry = eqx.tree_at(lambda g: (g.frags, g.flat_vertex), view.geometry, (None, None),
+                           is_leaf=lambda x: x is None)
+    corner, front, member = padded(visible, corner.astype(np.int32),
+                                   np.asarray(frags.front)[slots], member.astype(np.float64))
+    return ScanView(geometry, view.eye, view.center, view.key, corner, front, G, b, G0, b0,
+                    member, view.index, **pixels), yy
 
 
 def _segment_sum(ids: np.ndarray, k: int, x: np.ndarray) -> np.ndarray:
@@ -190,8 +212,7 @@ def _reduced_terms(plan, data, v):
         reads = jnp.asarray(by_material)[material]                        # (K, columns)
         # a column moves only its own channel's rows (module: `blocks`), so each block's
         # normal equations are formed from that channel alone: H has no entry between blocks
-        resid = jnp.sum(jnp.moveaxis(view.G, 1, -1) * C[:, None], axis=2) \
-            - jnp.swapaxes(view.b, 1, 2)                                   # (K, R, 3)
+        G, resid, quad = _triangle_terms(view, C)
         out = []
         for i, cols in enumerate(plan.colors):
             m = view.member[:, i]
@@ -200,18 +221,38 @@ def _reduced_terms(plan, data, v):
             for block, ch in zip(plan.blocks[i], plan.channels[i]):
                 idx = np.asarray([at[cols[b]] for b in block], int)
                 Dc = Ds[:, :, ch][..., np.asarray(shared, int)[idx]] * reads[:, None, idx]
-                GDc = jnp.sum(view.G[:, ch, :, :, None] * Dc[:, None], axis=2)  # (K, R, b)
+                GDc = jnp.sum(G[:, ch, :, :, None] * Dc[:, None], axis=2)  # (K, R, b)
                 mD = (m[:, None, None] * Dc).reshape(-1, len(block))
                 ix = np.asarray(block, int)
                 H = H.at[np.ix_(ix, ix)].set(mD.T @ GDc.reshape(mD.shape))
                 q = q.at[ix].set(mD.T @ resid[:, :, ch].reshape(-1))
             out.append((H, q))
-        quad = jnp.einsum("krc,krs,ksc->k", C, view.G0, C) - 2 * jnp.einsum(
-            "krc,kcr->k", C, view.b0)
         return out, quad @ view.member
 
     terms, costs = _summed(each(batches, one_view, cut=None))
     return terms, costs + yy
+
+
+def _triangle_terms(view: ScanView, C) -> tuple:
+    """(G (K, 3, R, R), the gradient's per-corner sums (K, R, 3), the cost per triangle (K,),
+    less Σ w|y|² where the statistics are fixed) of a view at corner colors C (K, R, 3)."""
+    if view.slot is None:
+        resid = jnp.sum(jnp.moveaxis(view.G, 1, -1) * C[:, None], axis=2) \
+            - jnp.swapaxes(view.b, 1, 2)
+        quad = jnp.einsum("krc,krs,ksc->k", C, view.G0, C) - 2 * jnp.einsum(
+            "krc,kcr->k", C, view.b0)
+        return view.G, resid, quad
+    K = C.shape[0]
+    slot, beta = jnp.asarray(view.slot), jnp.asarray(view.beta, C.dtype)
+    sw = jnp.asarray(view.sqrt_w, C.dtype)[:, None]
+    u = jnp.einsum("qr,qrc->qc", beta, C[slot])
+    value, slope = jax.jvp(srgb_encode, (u,), (jnp.ones_like(u),))
+    r = sw * (value - jnp.asarray(view.target, C.dtype))
+    us = jnp.asarray(view.usable, C.dtype) * sw * slope                    # (Q, 3)
+    total = lambda x: jax.ops.segment_sum(x, slot, K)
+    G = total((us * sw * slope)[:, :, None, None] * (beta[:, :, None] * beta[:, None, :])[:, None])
+    resid = jnp.swapaxes(total((us * r)[:, :, None] * beta[:, None, :]), 1, 2)
+    return G, resid, total(jnp.sum(r * r, axis=1))
 
 
 def _tangents(touch: list) -> list:
@@ -297,9 +338,13 @@ def scan_program(plan: ScanPlan, grid, values, data, steps, from_small):
 def _fitted(plan, data) -> list:
     """Per scanned group, whether any of its rows is fitted (a traced bool)."""
     if plan.reduced:
-        batches = data[0]
-        return [sum(jnp.sum(b.views.member[..., i] * jnp.sum(jnp.abs(b.views.G), (2, 3, 4)))
-                    for b in batches) > 0 for i in range(len(plan.colors))]
+        def weighed(view):      # (P,) the weight each group's triangles carry
+            w = (jnp.sum(jnp.abs(view.G), (1, 2, 3)) if view.slot is None else
+                 jax.ops.segment_sum(jnp.sum(view.usable, 1) * view.sqrt_w, view.slot,
+                                     len(view.corner)))
+            return w @ view.member
+        total = _summed(each(data[0], weighed, cut=None))
+        return [total[i] > 0 for i in range(len(plan.colors))]
     return [jnp.any(data[1][i] > 0) for i in range(len(plan.colors))]
 
 
