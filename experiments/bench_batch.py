@@ -6,6 +6,7 @@ many fits of one scene, one after another against one batch.
     python experiments/bench_batch.py --section many [--trials 1 4 16 64] [--lockstep 1 all]
                                       [--sequential-max 64]
     python experiments/bench_batch.py --section refset [--before /tmp/before]
+                                      [--refset-mode display|linear|per_fragment]
 
 stages: `calib.fit.fit` of the scene (the default free set), in a fresh process per code tree
 (this checkout, and with --before another checkout of the project, e.g. a
@@ -28,7 +29,10 @@ in the stage that runs meanwhile) and *run* (the rest). The trees' fitted values
 difference between them are reported too. Figures go to --out (JSON) and stdout as a table.
 
 refset: the reference set's 8 display folders as one `calib fit` sweep, cold (a fresh cache
-folder) and warm, per code tree, with the fitted values compared.
+folder) and warm, per code tree, with the fitted values compared; with --refset-mode linear
+or per_fragment, the six material folders drawn so (`framebuffer_srgb = true`, or
+`shade_model = "phong"`: experiments/preset_library.py's scene files, written once and
+fitted by each tree; every value free, no ties).
 
 many: noise trials of the scene's fitted targets (each view's target plus Gaussian noise of
 --sigma, in its stored values: linear radiance for the references, clipped at 0), fitted in a
@@ -296,13 +300,25 @@ REFSET = ("masonry", "concrete", "aluminum_polished", "aluminum_brushed", "wood"
           "building", "frame")
 
 
-def refset_tree(tree: Path) -> dict:
-    """The 8 display folders as one `calib fit` sweep in a fresh process with `tree` first on
+def refset_scenes(tree: Path, mode: str, folder: Path) -> list[str]:
+    """The sweep's scene files: the 8 display folders of `tree`, or the six material folders
+    in `mode` ("linear", "per_fragment") written to `folder` (targets by absolute path)."""
+    if mode == "display":
+        return [str(tree / "examples" / "references" / f / "scene.toml") for f in REFSET]
+    sys.path.insert(0, str(ROOT / "experiments"))
+    import preset_library as lib
+
+    how = ("linear", None) if mode == "linear" else ("display", {"shade_model": "phong"})
+    return [str(lib.scene_file(f, how[0], folder, how[1])) for f in lib.MATERIALS]
+
+
+def refset_tree(tree: Path, mode: str = "display") -> dict:
+    """The `refset_scenes` as one `calib fit` sweep in a fresh process with `tree` first on
     the path: cold (an empty cache folder), then warm (the same cache, another OUTDIR)."""
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         env = {**os.environ, "PYTHONPATH": str(tree), "CALIB_CACHE": f"{tmp}/cache"}
-        scenes = [str(tree / "examples" / "references" / f / "scene.toml") for f in REFSET]
+        scenes = refset_scenes(tree, mode, Path(tmp) / "scenes")
         for run in ("cold", "warm"):
             t0 = time.perf_counter()
             proc = subprocess.run([sys.executable, "-m", "calib.cli", "fit", *scenes, "-o",
@@ -324,7 +340,7 @@ def section_refset(a) -> dict:
     """The reference set as a sweep, this checkout and --before side by side; and where the
     fitted values differ, by how many standard errors."""
     trees = {"after": ROOT} | ({"before": a.before.resolve()} if a.before else {})
-    out = {name: refset_tree(tree) for name, tree in trees.items()}
+    out = {name: refset_tree(tree, a.refset_mode) for name, tree in trees.items()}
     if a.before:
         v0, v1, se = (out["before"]["cold"]["values"], out["after"]["cold"]["values"],
                       out["before"]["cold"]["stderr"])
@@ -350,6 +366,8 @@ def main(argv=None) -> int:
     ap.add_argument("--scene", type=Path, default=SCENE)
     ap.add_argument("--before", type=Path, help="another checkout to time side by side")
     ap.add_argument("--repeat", type=int, default=3, help="warm fits (median)")
+    ap.add_argument("--refset-mode", choices=("display", "linear", "per_fragment"),
+                    default="display", help="refset: the folders and how they are drawn")
     ap.add_argument("--out", type=Path, help="JSON with every figure")
     ap.add_argument("--trials", type=int, nargs="+", default=[1, 4, 16, 64],
                     help="many: batch sizes N")

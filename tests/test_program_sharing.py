@@ -7,6 +7,7 @@ what it gives compiled on its own."""
 import copy
 
 import numpy as np
+import pytest
 
 from calib import DEFAULT_FREE, fit
 from calib.solve import programs
@@ -24,12 +25,21 @@ def _renamed(d: dict, name: str) -> dict:
     return d
 
 
-def test_a_scene_named_otherwise_and_masked_otherwise_reuses_the_programs():
+RENDER = {"smooth": {}, "srgb": {"framebuffer_srgb": True}, "phong": {"shade_model": "phong"}}
+
+
+@pytest.mark.parametrize("how", sorted(RENDER))
+def test_a_scene_named_otherwise_and_masked_otherwise_reuses_the_programs(how):
+    """Gouraud in display values (the quadratic reduction), into an sRGB framebuffer (the
+    reduction taken at each point: its pixels padded too) and per fragment (the per-pixel
+    rows, padded with rows of weight 0)."""
     d = doc("highlight")
     d["viewport"] = {"width": 64, "height": 64}
+    d.setdefault("render", {}).update(RENDER[how])
     target = to_uint8(render(scene(d))) / 255.0
     mask = np.ones((64, 64), bool)
-    mask[:, :14] = False           # the sphere's left edge not counted: fewer triangles
+    mask[:, :12] = False           # the sphere's left edge not counted: fewer triangles
+    # and pixels (1774 of 1852: in one bucket, residual.pixel_slots)
     kw = dict(outliers=False, profile=False)
     programs.forget()
     first = fit(at_defaults(scene(d)), DEFAULT_FREE, targets=[target], **kw)
@@ -39,6 +49,7 @@ def test_a_scene_named_otherwise_and_masked_otherwise_reuses_the_programs():
     assert len(first.problem.views[0].A) == len(shared.problem.views[0].A)   # one bucket
     assert len(np.unique(first.problem.views[0].corner, axis=0)) > \
         len(np.unique(shared.problem.views[0].corner, axis=0))           # fewer triangles
+    assert len(shared.problem.views[0].sel) < len(first.problem.views[0].sel)
     assert programs.count(fit_program) == held == 1
     programs.forget()
     alone = fit(other, DEFAULT_FREE, targets=[target], masks=[mask], **kw)

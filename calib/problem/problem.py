@@ -24,7 +24,7 @@ from ..solve.programs import compiled
 from .batch import stack
 from .gauge import check_exposure_gauge
 from .params import Params, State, make_state, select
-from .residual import (LOSSES, Spec, ViewData, own_lighting, prepare_view, rows,
+from .residual import (LOSSES, Spec, ViewData, own_lighting, pixel_slots, prepare_view, rows,
                        slots_alike)
 from .targets import FitError, Target, load_target
 
@@ -70,13 +70,32 @@ class Problem:
         """The arrays of the fit, passed to compiled code as arguments (not constants): the
         views stacked (calib.problem.batch), the base State, the prior."""
         prior = None if self.prior is None else tuple(jnp.asarray(a, self.dtype) for a in self.prior)
-        views = tuple(v.reduced() for v in self.views) if self.reduce else self.views
+        views = tuple(v.reduced() if self.reduce else v.padded_pixels() for v in self.views)
         return stack(views), self.params.base, prior
+
+    @cached_property
+    def live_rows(self) -> np.ndarray | None:
+        """(rows of `data`'s residual,) bool: the rows of counted pixels, not of the padding
+        `ViewData.padded_pixels` adds (None where every row is: the reduced residual, whose
+        padded slots are rows of zeros the diagnosis counts as triangles of no pixel)."""
+        if self.reduce:
+            return None
+        live = [np.repeat(np.arange(pixel_slots(len(v.sel))) < len(v.sel), 3)
+                for v in self.views]
+        if self.prior is not None:
+            live.append(np.ones(len(self.prior[0]), bool))
+        return np.concatenate(live)
+
+    def live(self, r: np.ndarray, *more: np.ndarray):
+        """Arrays over `data`'s residual rows (first axis) cut to the live ones."""
+        keep = self.live_rows
+        out = tuple(x if keep is None else np.asarray(x)[keep] for x in (r, *more))
+        return out if more else out[0]
 
     def residual(self, values) -> jax.Array:
         """The residual vector at physical `values` (for diagnostics outside the solver)."""
         x, data = jnp.asarray(values, self.dtype), self.data
-        return compiled(rows, self.spec, x, data)(x, data)
+        return self.live(np.asarray(compiled(rows, self.spec, x, data)(x, data)))
 
     def cost(self, values) -> float:
         """Σ r² of the full quadratic cost (reduction constants added back)."""

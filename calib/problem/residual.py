@@ -104,9 +104,19 @@ class ViewData(eqx.Module):
                                is_leaf=lambda x: x is None)
         # an encoding view's pixels, padded with weight 0 (to a few sizes: views of other
         # scenes and masks with a similar count share one program)
-        size = bucket(len(self.slot), least=64, per_octave=4)
+        size = pixel_slots(len(self.slot))
         return eqx.tree_at(lambda v: (v.target, v.sqrt_w, v.slot, v.beta), out,
                            tuple(padded(size, self.target, self.sqrt_w, self.slot, self.beta)))
+
+    def padded_pixels(self) -> "ViewData":
+        """The view with its counted fragments padded with fragments of weight 0 (fragment 0
+        again: its rows are zero) to a few sizes, for the per-pixel residual: views of other
+        scenes and masks with a similar count share one program. `live_rows` says which rows
+        of the residual are real."""
+        size = pixel_slots(len(self.sel))
+        names = [n for n in ("sel", "target", "sqrt_w", "linear") if getattr(self, n) is not None]
+        return eqx.tree_at(lambda v: tuple(getattr(v, n) for n in names), self,
+                           tuple(padded(size, *(getattr(self, n) for n in names))))
 
 
 def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: Target,
@@ -173,6 +183,12 @@ def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: 
                     sel, y, np.sqrt(w), A, d, corner, front, np.float64(const),
                     np.int64(counted.sum() * 3), linear, np.float64(weight), np.int32(index),
                     *(encoded or (None, None)))
+
+
+def pixel_slots(n: int) -> int:
+    """How many pixels a view of n counted pixels is padded to (calib.solve.programs.bucket:
+    steps of at most 19%)."""
+    return bucket(n, least=64, per_octave=4)
 
 
 def padded(size: int, *arrays: np.ndarray) -> list[np.ndarray]:

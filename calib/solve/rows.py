@@ -120,7 +120,7 @@ def linearize(problem, values) -> tuple[np.ndarray, np.ndarray]:
     """(the residual (rows,), its Jacobian (rows, n)) at physical `values`, one program."""
     x, data = jnp.asarray(values, problem.dtype), problem.data
     r, J = compiled(linearized_rows, config(problem), x, data)(x, data)
-    return np.asarray(r), np.asarray(J)
+    return problem.live(np.asarray(r), np.asarray(J))
 
 
 def jacobian(problem, values) -> np.ndarray:

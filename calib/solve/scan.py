@@ -50,8 +50,7 @@ from model.render import vertex_colors
 
 from ..problem.batch import each, stack
 from ..problem.params import Params
-from ..problem.residual import padded, view_lighting
-from .programs import bucket
+from ..problem.residual import padded, pixel_slots, view_lighting
 from ..problem.residual import rows as plain_rows
 from .bounded import bounded_lstsq
 from .jacobian import columns
@@ -141,7 +140,7 @@ def reduce_sample(view, shown: np.ndarray, usable: np.ndarray, member) -> tuple:
         G = b = G0 = b0 = None
         yy = np.zeros(member.shape[1])
         pixels = dict(zip(("slot", "beta", "target", "sqrt_w", "usable"), padded(
-            bucket(len(sel), least=64, per_octave=4), inv.astype(np.int32), beta,
+            pixel_slots(len(sel)), inv.astype(np.int32), beta,
             np.asarray(shown, np.float64), np.sqrt(w), np.asarray(usable, bool))))
     else:
         outer = beta[:, :, None] * beta[:, None, :]
@@ -355,7 +354,10 @@ def scan_data(problem, plan: ScanPlan, shown, usable, member):
         mine = np.concatenate([member(v, face_codes(v, np.asarray(v.sel))) for v in
                                problem.views]).T.repeat(3, axis=1)
         fit = mine & np.concatenate([u.reshape(-1) for u in usable])
-        return (problem.data, jnp.asarray(fit, jnp.float64), jnp.asarray(mine, jnp.float64))
+        live = problem.live_rows              # the data's rows: padding weighs nothing
+        weights = np.zeros((2, len(mine), len(live)))
+        weights[:, :, live] = fit, mine
+        return (problem.data, jnp.asarray(weights[0]), jnp.asarray(weights[1]))
     views, yy = zip(*(reduce_sample(v, y, u, member)
                       for v, y, u in zip(problem.views, shown, usable)))
     batches = stack(views, sizes=lambda v: 0)
