@@ -17,9 +17,12 @@ Per material folder of examples/references (4 fitting views, 2 held out), five f
              reaches at best, with no vertex density in the way (the ceiling).
 
 Then the tessellation study: the preset fitted at subdivision k = 1, 2, 3, 4, 6, its error
-against the lit vertices and the fit's time: the first fit (every program compiled), the same
-fit again (every program compiled already: what each later fit costs), and the solve's own
-compile and run. Errors are CIEDE2000 (mean, 95th percentile, and the highlight's: the mean
+against the lit vertices and the fit's time: its seconds in the first sweep (the first folder
+of a kind compiles what the later ones share), the same fits again (every program compiled
+already: what each later fit costs), and the solve's own compile and run. Every fit runs
+through `calib fit`'s sweep in this process, one sweep per configuration and k (a sweep's
+options apply to every scene), its figures read back from each fit's REPORT.json and
+FITTED.toml. Errors are CIEDE2000 (mean, 95th percentile, and the highlight's: the mean
 over the reference's brightest 5% of counted pixels, calib.results.errors.highlight) and RMSE
 of the 8-bit frame against the reference's display values (at the folder's camera exposure,
 experiments/reference_exposure.py), over the counted pixels. The thesis' fit chooses its own
@@ -32,23 +35,22 @@ brightest region) and docs/figures/tessellation.png.
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import sys
+import tempfile
 import time
-import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "experiments"))
 
 import numpy as np  # noqa: E402
-import tomli_w  # noqa: E402
 
-from calib import DEFAULT_FREE, fit  # noqa: E402
-from calib.results.errors import summary  # noqa: E402
+import preset_library as lib  # noqa: E402
 from calib.results.record import now  # noqa: E402
-from model import loads_scene, to_uint8  # noqa: E402
+from calib.sweep import folder as sweep_folder  # noqa: E402
+from model import load_scene, prepare, to_uint8  # noqa: E402
 
 REFS = ROOT / "examples" / "references"
 FIGURES = ROOT / "docs" / "figures"
@@ -58,56 +60,70 @@ LEVELS = (1, 2, 3, 4, 6)
 EXPOSURE = ["views[*].exposure"]
 
 
-def variant(doc: dict, config: str, k: int) -> tuple[dict, list, list]:
-    """(scene document, free patterns, tie patterns) of one configuration."""
-    doc = copy.deepcopy(doc)
-    if config == "thesis":
-        return doc, EXPOSURE, EXPOSURE
-    if config == "subdivided" and k > 1:
-        for obj in doc["objects"]:
-            obj["subdivide"] = k
-    if config == "inverse":
-        doc["rig"]["falloff"] = "inverse_square"
-    if config == "phong":
-        doc.setdefault("render", {})["shade_model"] = "phong"
-    return doc, list(DEFAULT_FREE), []
+def edit_of(config: str, k: int):
+    """The change `config` makes to a folder's scene document (preset_library.mode_text's
+    `edit`): every object subdivided k times, or the rig's 1/d² falloff."""
+    def edit(doc: dict) -> None:
+        if config == "subdivided" and k > 1:
+            for obj in doc["objects"]:
+                obj["subdivide"] = k
+        if config == "inverse":
+            doc["rig"]["falloff"] = "inverse_square"
+    return edit
 
 
-def run(folder: str, config: str, k: int = 1, again: bool = False) -> tuple[dict, object]:
-    """One fit of `folder` in `config`; (its figures, the calib.fit.Fit). again: fit a second
-    time, with every program compiled, and record that time too (`warm_s`)."""
-    path = REFS / folder / "scene.toml"
-    doc, free, tie = variant(tomllib.loads(path.read_text()), config, k)
-    scene = loads_scene(tomli_w.dumps(doc), path.parent, str(path))
-    t0 = time.perf_counter()
-    result = fit(scene, free, tie)
-    wall = time.perf_counter() - t0
-    warm = None
-    if again:
-        t1 = time.perf_counter()
-        fit(scene, free, tie)
-        warm = time.perf_counter() - t1
-    material = next(iter(scene.lighting.materials))
-    m = result.state.lighting.materials[material]
-    lit = sum(len(v.geometry.eye_positions) for v in result.problem.views)
+def sweep_args(config: str) -> list[str]:
+    """`calib fit` options of `config`: the thesis' constants with only their exposure
+    fitted (one for every view), else the default free set."""
+    return ["--free", *EXPOSURE, "--tie", *EXPOSURE] if config == "thesis" else []
+
+
+def row_of(folder: str, config: str, k: int, outdir: Path, wall: float,
+           warm: float | None) -> dict:
+    """One fit's figures, read back from the sweep's REPORT.json and FITTED.toml in
+    `outdir`; wall: its seconds in the sweep (warm: in a second sweep, every program compiled)."""
+    rep = json.loads(sweep_folder.report(outdir, folder).read_text())
+    fitted = sweep_folder.fitted(outdir, folder)
+    scene = load_scene(fitted)
+    m = next(iter(scene.lighting.materials.values()))
+    lit = sum(len(prepare(scene, i).eye_positions) for i, v in enumerate(scene.views)
+              if not v.holdout)
     row = {"folder": folder, "config": config, "subdivide": k, "wall_s": wall, "warm_s": warm,
-           "compile_s": result.solution.compile_s, "solve_s": result.solution.run_s,
-           "status": result.solution.status, "steps": result.solution.steps,
-           "triangles": len(scene.mesh.triangles),
-           "lit_vertices": lit, "fit": summary(result.diagnosis.views),
-           "holdout": summary(list(result.holdout.values())),
+           "compile_s": rep["seconds"]["compile"], "solve_s": rep["seconds"]["run"],
+           "status": rep["solver"]["status"], "steps": rep["solver"]["steps"],
+           "triangles": len(scene.mesh.triangles), "lit_vertices": lit,
+           "fit": rep["image_errors"], "holdout": rep["holdout_errors"],
            "shininess": float(np.asarray(m.shininess)),
-           "exposure": float(np.asarray(result.state.views[0].exposure)),
+           "exposure": float(scene.views[0].exposure),
            "values": {f: np.asarray(getattr(m, f)).tolist()[:3]
                       for f in ("ambient", "diffuse", "specular")},
-           "not_identified": result.diagnosis.flat}
+           "not_identified": rep["flat_profile"], "fitted": str(fitted)}
     row["shininess_binds"] = row["shininess"] >= 127.9 and config != "thesis"
     print(f"  {folder:18s} {config:10s} k={k}  ΔE00 fit {row['fit']['delta_e_mean']:5.2f} "
           f"held out {row['holdout']['delta_e_mean']:5.2f} (p95 {row['holdout']['delta_e_p95']:5.2f}, "
           f"highlight {row['holdout']['delta_e_highlight']:5.2f})"
           f"  shininess {row['shininess']:6.1f}  {wall:5.1f} s"
-          + (f" (again {warm:4.1f} s)" if again else ""), flush=True)
-    return row, result
+          + (f" (again {warm:4.1f} s)" if warm is not None else ""), flush=True)
+    return row
+
+
+def run_all(materials, subdivide: int, levels, work: Path) -> list[dict]:
+    """Every (folder, configuration, k) fitted by `calib fit`'s sweep in this process: one
+    sweep per configuration and k over the folders (a sweep's options apply to every
+    scene), those the tessellation study times swept a second time (`warm_s`)."""
+    groups = {(c, subdivide if c == "subdivided" else 1) for c in CONFIGS}
+    groups |= {("subdivided", k) for k in levels if k > 1}
+    rows = []
+    for config, k in sorted(groups, key=lambda g: (CONFIGS.index(g[0]), g[1])):
+        mode_args = dict(render={"shade_model": "phong"} if config == "phong" else None,
+                         prefix=f"{config}-{k}", edit=edit_of(config, k))
+        outdir, seconds = lib.sweep(materials, "display", work, sweep_args(config), **mode_args)
+        again = None
+        if config in ("preset", "subdivided"):
+            again = lib.sweep(materials, "display", work, sweep_args(config), **mode_args)[1]
+        rows += [row_of(f, config, k, outdir, seconds[f], again and again[f])
+                 for f in materials]
+    return rows
 
 
 CROP = 64   # pixels on a side of the highlight crops
@@ -132,7 +148,8 @@ def brightest_crop(shown: np.ndarray, counted: np.ndarray, size: int = CROP) -> 
 
 def figure(folder: str, fits: dict, path: Path) -> None:
     """Reference | thesis' constants | fitted preset | ΔE00 of the preset, one held-out view;
-    below, the same cropped around the reference's brightest region (its highlight)."""
+    below, the same cropped around the reference's brightest region (its highlight). fits:
+    per configuration, its row (`row_of`: the FITTED.toml it names)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -141,11 +158,16 @@ def figure(folder: str, fits: dict, path: Path) -> None:
     from calib.results.errors import delta_e
     from calib.problem.targets import load_target
 
-    preset = fits["preset"]
-    view = min(preset.holdout)
-    target = load_target(preset.scene, view)
-    shown = target.display(float(np.asarray(preset.state.views[view].exposure)))
-    drawn = {c: to_uint8(fits[c].holdout_images[view]) / 255.0 for c in ("thesis", "preset")}
+    from calib.problem.params import make_state
+    from calib.results.images import view_image
+
+    scenes = {c: load_scene(fits[c]["fitted"]) for c in ("thesis", "preset")}
+    preset = scenes["preset"]
+    view = next(i for i, v in enumerate(preset.views) if v.holdout)
+    target = load_target(preset, view)
+    shown = target.display(float(preset.views[view].exposure))
+    drawn = {c: to_uint8(view_image(sc, view, make_state(sc))[0]) / 255.0
+             for c, sc in scenes.items()}
     de = np.full(target.counted.shape, np.nan)
     de[target.counted] = delta_e(drawn["preset"][target.counted], shown[target.counted])
     crop = brightest_crop(shown, target.counted)
@@ -282,20 +304,17 @@ def main(argv=None) -> int:
         print(tables(json.loads(a.out.read_text())))
         return 0
     t0 = time.perf_counter()
-    rows, tess = [], []
     FIGURES.mkdir(parents=True, exist_ok=True)
-    for folder in a.materials:
-        fits = {}
-        for config in CONFIGS:
-            k = a.subdivide if config == "subdivided" else 1
-            row, fits[config] = run(folder, config, k, again=config == "preset" or
-                                    (config == "subdivided" and k in a.levels))
-            rows.append(row)
-        figure(folder, fits, FIGURES / f"references_{folder}.png")
-        done = {r["subdivide"]: r for r in rows if r["folder"] == folder and
-                r["config"] in ("preset", "subdivided")}
-        tess += [done[k] if k in done else run(folder, "subdivided", k, again=True)[0]
-                 for k in a.levels]
+    with tempfile.TemporaryDirectory() as work:
+        every = run_all(a.materials, a.subdivide, a.levels, Path(work))
+        rows = [r for r in every if r["config"] != "subdivided" or r["subdivide"] == a.subdivide]
+        for folder in a.materials:
+            figure(folder, {r["config"]: r for r in rows if r["folder"] == folder},
+                   FIGURES / f"references_{folder}.png")
+    tess = [r for r in every if (r["config"] == "preset" and 1 in a.levels) or
+            (r["config"] == "subdivided" and r["subdivide"] in a.levels)]
+    for r in every:
+        r.pop("fitted")
     tessellation_figure(tess, FIGURES / "tessellation.png")
     result = {"command": "python experiments/reference_study.py " + " ".join(argv or sys.argv[1:]),
               "date": now(), "total_s": time.perf_counter() - t0, "exposures": exposures(),
