@@ -159,9 +159,7 @@ def table(res: dict) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--modes", nargs="+", default=["display"], choices=list(NAMES),
-                    help="display (the default) and/or linear: in linear light the fit has "
-                         "no per-triangle reduction, and six folders' pixel rows make each "
-                         "step slow (a run of the linear joint fit did not end in 20 minutes)")
+                    help="display (the default) and/or linear (framebuffer_srgb)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "joint_rig.json")
     ap.add_argument("--presets", type=Path, metavar="JSON",
                     help="only write model/presets_rig.toml from a JSON this script wrote")

@@ -8,16 +8,20 @@ with s_p = √w_p V'(β_p·c) and r_p = √w_p (V(β_p·c) − y_p), the pixels 
 
     JᵀJ = Σ_t Cᵀ M_t C,   M_t = Σ_p s_p² β_p β_pᵀ,     Jᵀr = Σ_t Cᵀ g_t,   g_t = Σ_p s_p β_p r_p
 
-(C: the corner colors' derivatives). With M_t = Q Λ Qᵀ, taken at the current point, the rows
+(C: the corner colors' derivatives). With M_t = L Lᵀ, taken at the current point, the rows
 
-    Λ^½ Qᵀ (c − c₀) + Λ^-½ Qᵀ g_t      and      e_t = (Σ_p r_p² − |Λ^-½ Qᵀ g_t|²)^½
+    Lᵀ (c − c₀) + L⁻¹ g_t      and      e_t = (Σ_p r_p² − |L⁻¹ g_t|²)^½
 
-(three per channel, their derivative Λ^½ Qᵀ ∂c, and one of no derivative) have exactly the
+(three per channel, their derivative Lᵀ ∂c, and one of no derivative) have exactly the
 per-pixel residual's cost, JᵀJ and Jᵀr at c = c₀, and every point is such a c₀: a solver
 takes the same steps as on the per-pixel rows, at a length that follows the visible mesh,
 not the pixels (a triangle's rows are R + 1 per channel, R its corners: 3, or 1 flat). The
-per-pixel pass is a value only; no derivative goes through the encoding or the
-eigendecomposition (their blocks of repeated or zero eigenvalues are no trouble).
+per-pixel pass is a value only; no derivative goes through the encoding or the factoring.
+M_t is semidefinite (a triangle of one or two pixels has rank 1 or 2): `psd_cholesky` gives
+a pivot that vanishes a zero column, and L⁻¹ g then a zero row there (g lies in M's range).
+It is written out elementwise, for R ≤ 3: a LAPACK call per view batch would be a custom
+call, and two of them side by side in one program (a joint fit's files stack as several
+batches) deadlocked XLA's CPU thread pool on this 2-core box.
 
     arrays = pixel_arrays(frags, sel, slots, flat)      # prepare_view's, once
     r = encoded_rows(view, c, dtype)                    # (K·(R+1)·3,), traced
@@ -62,12 +66,35 @@ def encoded_rows(view, c: jax.Array, dtype) -> jax.Array:
     total = lambda x: jax.ops.segment_sum(x, slot, K)
     M = total((s ** 2)[:, :, None, None] * (beta[:, :, None] * beta[:, None, :])[:, None])
     g = total((s * r)[:, :, None] * beta[:, None, :])                       # (K, 3, R)
-    lam, Q = jnp.linalg.eigh(M)                                             # (K, 3, R), (K, 3, R, R)
-    keep = lam > 1e-12 * jnp.maximum(jnp.max(lam, axis=-1, keepdims=True), 1e-300)
-    root = jnp.where(keep, jnp.sqrt(jnp.where(keep, lam, 1.0)), 0.0)
-    inv_root = jnp.where(keep, 1.0 / jnp.where(keep, root, 1.0), 0.0)
-    fitted = inv_root * jnp.einsum("kcji,kcj->kci", Q, g)                  # (K, 3, R)
+    L, inv = psd_cholesky(M)                                                # (K, 3, R, R), (K, 3, R)
+    fitted = forward(L, inv, g)                                             # L⁻¹ g (K, 3, R)
     left = jnp.sqrt(jnp.maximum(total(r ** 2) - jnp.sum(fitted ** 2, axis=-1), 0.0))
-    moved = jnp.einsum("kcji,kjc->kci", Q, c - c0) * root                   # Λ^½ Qᵀ (c − c₀)
+    moved = jnp.einsum("kcji,kjc->kci", L, c - c0)                          # Lᵀ (c − c₀)
     rows = jnp.concatenate([moved + fitted, left[:, :, None]], axis=-1)     # (K, 3, R + 1)
     return jnp.swapaxes(rows, 1, 2)
+
+
+def psd_cholesky(M: jax.Array, rtol: float = 1e-12) -> tuple[jax.Array, jax.Array]:
+    """(L (..., R, R) lower triangular with L Lᵀ = M, 1 / its diagonal (..., R), 0 where
+    the pivot vanishes) of symmetric semidefinite M (..., R, R): Cholesky's recurrence, a
+    pivot at or below rtol · M's largest diagonal entry taken as 0 with its column below."""
+    R = M.shape[-1]
+    tol = rtol * jnp.max(jnp.diagonal(M, axis1=-2, axis2=-1), axis=-1)
+    L = [[jnp.zeros(M.shape[:-2], M.dtype)] * R for _ in range(R)]
+    inv = []
+    for j in range(R):
+        d = M[..., j, j] - sum(L[j][k] ** 2 for k in range(j))
+        ok = d > tol
+        L[j][j] = jnp.where(ok, jnp.sqrt(jnp.where(ok, d, 1.0)), 0.0)
+        inv.append(jnp.where(ok, 1.0 / jnp.where(ok, L[j][j], 1.0), 0.0))
+        for i in range(j + 1, R):
+            L[i][j] = (M[..., i, j] - sum(L[i][k] * L[j][k] for k in range(j))) * inv[j]
+    return jnp.stack([jnp.stack(row, -1) for row in L], -2), jnp.stack(inv, -1)
+
+
+def forward(L: jax.Array, inv: jax.Array, g: jax.Array) -> jax.Array:
+    """L⁻¹ g (..., R) by forward substitution, 0 where L's pivot vanishes."""
+    v = []
+    for j in range(L.shape[-1]):
+        v.append((g[..., j] - sum(L[..., j, k] * v[k] for k in range(j))) * inv[..., j])
+    return jnp.stack(v, -1)
