@@ -118,3 +118,13 @@ def test_the_shininess_scan_on_triangle_statistics_matches_its_pixel_rows(name, 
     for mine, rows_of in zip(found, start.profiles(reduced, values), strict=True):
         np.testing.assert_allclose(mine.cost, rows_of.cost, rtol=1e-9)
         np.testing.assert_allclose(mine.colors, rows_of.colors, rtol=1e-8, atol=1e-10)
+
+
+def test_the_rows_call_no_lapack(tmp_path):
+    """The triangles' factoring is written out (encoded.psd_cholesky): a LAPACK eigh per view
+    batch is a custom call, and two side by side in one program (a joint fit of two
+    reference folders in linear light) deadlocked XLA's CPU thread pool."""
+    reduced, _ = _problems("smooth_clamped", tmp_path)
+    x = jnp.asarray(reduced.params.start_values())
+    text = jax.jit(lambda v, d: rows(reduced.spec, v, d)).lower(x, reduced.data).as_text()
+    assert "custom_call" not in text
