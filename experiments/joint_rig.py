@@ -11,9 +11,10 @@ the diffuse materials one albedo as the library ships them).
 Two variants per mode: the rig's placement alone, and its placement and specular color
 (under the thesis' specular of 0.3 every metal's fit ends at a specular of 1: the rig caps
 their highlights). The second is written as presets (model/presets_rig.toml):
-`[rig] preset = "pbr_fitted"` with `pbr_fitted_<material>` for the thesis' renderer (and,
-with `--modes linear`, `pbr_linear_fitted` with `pbr_linear_fitted_<material>` for
-framebuffer_srgb: not run for the shipped file, see --modes). The rig's
+`[rig] preset = "pbr_fitted"` with `pbr_fitted_<material>` for the thesis' renderer, and
+with `--modes linear` `pbr_linear_fitted` with `pbr_linear_fitted_<material>` for
+framebuffer_srgb. `--presets JSON` writes the file again from a JSON this script wrote (the
+shipped one: the display run of 17 December and the linear run of 18 December, merged). The rig's
 ambient, diffuse and attenuation stay the thesis': beside the materials' colors the images
 fix only products of a light's color and a material's (a gauge). So does the specular; the
 fit sets its scale where the bound on the materials' specular binds, and the diagnosis
@@ -90,7 +91,8 @@ def study(mode: str, variant: str) -> dict:
                          "material": lib._material(part.state.lighting.materials[name])}
     fitted_rig = joint.state.rig
     pooled = summary([e for p in joint.parts for e in p.holdout.values()])
-    return {"mode": mode, "variant": variant, "free": list(DEFAULT_FREE) + rig_free,
+    return {"mode": mode, "variant": variant, "date": now(),
+            "free": list(DEFAULT_FREE) + rig_free,
             "tie": _ties(mode),
             "status": joint.solution.status, "steps": joint.solution.steps, "seconds": seconds,
             "rig": rig, "rig_values": {f: [f32_float(x) for x in np.asarray(
@@ -100,10 +102,12 @@ def study(mode: str, variant: str) -> dict:
             "folders": folders, "overall": {"joint": {k: pooled[k] for k in KEYS}}}
 
 
-def write_presets(results: list) -> None:
-    """model/presets_rig.toml: per mode its fitted rig and the materials fitted with it."""
+def write_presets(results: list, date: str | None = None) -> None:
+    """model/presets_rig.toml: per mode its fitted rig and the materials fitted with it, each
+    dated by its fit (a result's "date", else `date`: the JSON's)."""
     rigs, materials = {}, {}
     for res in results:
+        when = res.get("date", date) or now()
         if res["status"] != "successful" or res["variant"] != SHIPPED:
             continue
         name, linear = NAMES[res["mode"]], res["mode"] == "linear"
@@ -125,14 +129,14 @@ def write_presets(results: list) -> None:
                       "provenance": {"fitted_to": fitted_to, "framebuffer_srgb": linear,
                                      "materials": [f"{name}_{m}" for m in res["folders"]],
                                      "unidentified": res["unidentified"],
-                                     "command": COMMAND, "date": now()},
+                                     "command": COMMAND, "date": when},
                       "uncertainty": uncertainty}
         for m, r in res["folders"].items():
             materials[f"{name}_{m}"] = {**r["material"], "provenance": {
                 "reference": f"examples/references/{m}", "rig": name, "fitted_to": fitted_to,
                 "framebuffer_srgb": linear,
                 "delta_e_held_out_views": round(r["joint"]["delta_e_mean"], 3),
-                "command": COMMAND, "date": now()}}
+                "command": COMMAND, "date": when}}
     text = ("# Rigs fitted with the materials of the reference folders (examples/references),\n"
             f"# and those materials, by `{COMMAND}`: regenerate, do not edit.\n"
             "# docs/references.md, \"The rig fitted too\", explains them.\n")
@@ -165,7 +169,8 @@ def main() -> None:
                     help="only write model/presets_rig.toml from a JSON this script wrote")
     args = ap.parse_args()
     if args.presets:
-        write_presets(json.loads(args.presets.read_text())["results"])
+        kept = json.loads(args.presets.read_text())
+        write_presets(kept["results"], kept.get("date"))
         return
     out = []
     for mode in args.modes:
