@@ -24,7 +24,8 @@ under the rig's `falloff = "inverse_square"` too, for the comparison only (no pr
 falloff is the rig's, not the material's). In both linear modes the diffuse materials
 (ALBEDO_TIED) are fitted with their ambient tied to their diffuse, one albedo: that split
 transfers to other lights (experiments/splits.py). The time of the whole set is measured twice: with
-an empty compilation cache and with it warm.
+an empty compilation cache and with it warm (`--cold-only`: once, the programs kept in this
+process for what runs after it, as experiments/reference_set.py does).
 """
 
 from __future__ import annotations
@@ -274,8 +275,9 @@ def markdown(res: dict) -> str:
                    f"{r['run_s']:.2f} | {r['wall_s']:.1f} | {r['fit_errors']['delta_e_mean']:.2f} "
                    f"| {r['holdout_errors']['delta_e_mean']:.2f} |")
     s = res["seconds"]
-    out.append(f"| **all {len(res['folders'])} fits** | | | | | | **{s['cold']:.1f}** cold, "
-               f"**{s['warm']:.1f}** warm | | |")
+    warm = "" if s.get("warm") is None else f", **{s['warm']:.1f}** warm"
+    out.append(f"| **all {len(res['folders'])} fits** | | | | | | **{s['cold']:.1f}** cold{warm} "
+               "| | |")
     return "\n".join(out)
 
 
@@ -304,6 +306,8 @@ def main(argv=None) -> int:
                     help="display: the thesis' renderer; linear: framebuffer_srgb; "
                          "linear_inverse: linear light under the 1/d² rig (compared, not shipped)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "preset_library.json")
+    ap.add_argument("--cold-only", action="store_true",
+                    help="fit the set once (no warm pass), keeping its programs in this process")
     ap.add_argument("--tables", type=Path, metavar="JSON",
                     help="only print the Markdown table of a JSON this script wrote")
     a = ap.parse_args(argv)
@@ -320,9 +324,12 @@ def main(argv=None) -> int:
         todo = jobs(a.folders, a.modes)
         results, cold = run_all(todo, Path(work) / "cold")
         print(f"  all {len(todo)} fits: {cold:.1f} s", flush=True)
-        print("warm (the programs from that cache, as a second process gets them):", flush=True)
-        _, warm = run_all(todo, Path(work) / "warm")
-        print(f"  all {len(todo)} fits: {warm:.1f} s", flush=True)
+        warm = None
+        if not a.cold_only:
+            print("warm (the programs from that cache, as a second process gets them):",
+                  flush=True)
+            _, warm = run_all(todo, Path(work) / "warm")
+            print(f"  all {len(todo)} fits: {warm:.1f} s", flush=True)
     from bench_render import machine_facts  # noqa: PLC0415
 
     a.out.write_text(json.dumps({
