@@ -1,6 +1,6 @@
 /*
  * CALIB_PRESETS_MEASURED_H: OpenGL 1.x lighting constants exported by calib 0.2.0
- * from the measured presets (model/presets_measured.toml) (view 0, sha256 fa6f462e551f162cbd81a9dd8c8366c4a8c2902349a0f13f428c01de6ab0e211) on 2026-12-18T00:50:55Z.
+ * from the measured presets (model/presets_measured.toml) (view 0, sha256 fa6f462e551f162cbd81a9dd8c8366c4a8c2902349a0f13f428c01de6ab0e211) on 2026-12-18T02:05:58Z.
  *
  * calib_apply_material(face, CALIB_<NAME>) replaces the thesis' switch (seed, section
  * 3.3.3): it sets GL_AMBIENT, GL_DIFFUSE, GL_SPECULAR, GL_EMISSION and GL_SHININESS.

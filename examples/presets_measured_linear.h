@@ -1,6 +1,6 @@
 /*
  * CALIB_PRESETS_MEASURED_LINEAR_H: OpenGL 1.x lighting constants exported by calib 0.2.0
- * from the measured linear-light presets (model/presets_measured.toml) (view 0, sha256 6a447ad6bbc986e68fffa84eb0fe10045ef64b97aa5f67d9fbf791473a3edf1a) on 2026-12-18T00:50:55Z.
+ * from the measured linear-light presets (model/presets_measured.toml) (view 0, sha256 6a447ad6bbc986e68fffa84eb0fe10045ef64b97aa5f67d9fbf791473a3edf1a) on 2026-12-18T02:05:58Z.
  *
  * calib_apply_material(face, CALIB_<NAME>) replaces the thesis' switch (seed, section
  * 3.3.3): it sets GL_AMBIENT, GL_DIFFUSE, GL_SPECULAR, GL_EMISSION and GL_SHININESS.
