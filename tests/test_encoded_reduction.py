@@ -85,9 +85,9 @@ def test_the_gradient_is_finite_where_a_channel_is_zero(tmp_path):
     np.testing.assert_allclose(g, Jtr, rtol=1e-6, atol=1e-9)
 
 
-@pytest.mark.parametrize("name", ["smooth_clamped", "flat"])
-def test_a_fit_on_the_reduction_ends_where_the_per_pixel_fit_ends(name, tmp_path):
-    truth = loads_scene(tomli_w.dumps(CASES[name]), tmp_path, "scene.toml")
+def test_a_fit_on_the_reduction_ends_where_the_per_pixel_fit_ends(tmp_path):
+    """Clamped vertices, Gouraud (flat shading's rows are checked above)."""
+    truth = loads_scene(tomli_w.dumps(CASES["smooth_clamped"]), tmp_path, "scene.toml")
     target = np.asarray(render(truth, dtype=jnp.float64))
     start = at_defaults(truth, ["diffuse", "shininess"])
     free = ["materials.*.diffuse", "materials.*.shininess"]

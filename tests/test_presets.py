@@ -62,7 +62,7 @@ def test_preset_names_and_unknown_names():
     assert preset_names()[:5] == THESIS == tuple(_raw()["materials"])
     measured = preset_names()[5:]
     assert measured and all(name.startswith("pbr_") for name in measured)
-    assert preset_names("rigs") == ("thesis", "pbr_fitted")
+    assert preset_names("rigs") == ("thesis", "pbr_fitted", "pbr_linear_fitted")
     assert preset_names("light_models") == ("thesis",)
     with pytest.raises(PresetError, match="'marble'.*masonry, concrete, aluminum, wood, steel"):
         material_preset("marble")
