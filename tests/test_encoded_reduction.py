@@ -116,7 +116,9 @@ def test_the_shininess_scan_on_triangle_statistics_matches_its_pixel_rows(name, 
                         lambda *a: dataclasses.replace(scan.plan_of(*a), reduced=False))
     np.testing.assert_allclose(values, start.initial_values(reduced), rtol=1e-9, atol=1e-12)
     for mine, rows_of in zip(found, start.profiles(reduced, values), strict=True):
-        np.testing.assert_allclose(mine.cost, rows_of.cost, rtol=1e-9)
+        # (at the truth the cost is 0 up to rounding: 1e-30 or exactly 0)
+        np.testing.assert_allclose(mine.cost, rows_of.cost, rtol=1e-9,
+                                   atol=1e-12 * np.max(rows_of.cost))
         np.testing.assert_allclose(mine.colors, rows_of.colors, rtol=1e-8, atol=1e-10)
 
 

@@ -23,8 +23,9 @@ It is written out elementwise, for R ≤ 3: a LAPACK call per view batch would b
 call, and two of them side by side in one program (a joint fit's files stack as several
 batches) deadlocked XLA's CPU thread pool on this 2-core box.
 
-    arrays = pixel_arrays(frags, sel, slots, flat)      # prepare_view's, once
-    r = encoded_rows(view, c, dtype)                    # (K·(R+1)·3,), traced
+    slot, beta = pixel_arrays(frags, sel, inv, flat)    # prepare_view's, once
+    M, g, rr = statistics(view, c, dtype)               # the start scan's normal equations
+    r = encoded_rows(view, c, dtype)                    # (K, R + 1, 3), traced
 """
 
 from __future__ import annotations
@@ -50,25 +51,35 @@ def slot_rows(view) -> int:
     return int(np.shape(view.corner)[-1]) + (view.slot is not None)
 
 
-def encoded_rows(view, c: jax.Array, dtype) -> jax.Array:
-    """The rows of a view whose framebuffer encodes, (K, R + 1, 3) [row, channel]; c (K, R, 3)
-    its slots' corner colors. view: slot (Q,), beta (Q, R), target (Q, 3), sqrt_w (Q,)
-    (padded pixels have weight 0)."""
-    K, R = c.shape[:2]
-    c0 = jax.lax.stop_gradient(c)
+def statistics(view, c: jax.Array, dtype, usable=None) -> tuple:
+    """(M (K, 3, R, R), g (K, 3, R), Σ r² (K, 3)) per triangle slot and channel of a view
+    whose framebuffer encodes, at its slots' corner colors c (K, R, 3), from one value-only
+    pass over its pixels: slot (Q,), beta (Q, R), target (Q, 3), sqrt_w (Q,) (padded pixels
+    have weight 0). usable (Q, 3): the channels M and g count (every one where None; Σ r²
+    counts every one)."""
+    K = c.shape[0]
     slot = jnp.asarray(view.slot)
     beta = jnp.asarray(view.beta, dtype)
     sw = jnp.asarray(view.sqrt_w, dtype)[:, None]
-    u = jnp.einsum("qr,qrc->qc", beta, c0[slot])
+    u = jnp.einsum("qr,qrc->qc", beta, c[slot])
     value, slope = jax.jvp(srgb_encode, (u,), (jnp.ones_like(u),))
     r = sw * (value - jnp.asarray(view.target, dtype))                     # (Q, 3)
     s = sw * slope
+    us = s if usable is None else jnp.asarray(usable, dtype) * s
     total = lambda x: jax.ops.segment_sum(x, slot, K)
-    M = total((s ** 2)[:, :, None, None] * (beta[:, :, None] * beta[:, None, :])[:, None])
-    g = total((s * r)[:, :, None] * beta[:, None, :])                       # (K, 3, R)
+    M = total((us * s)[:, :, None, None] * (beta[:, :, None] * beta[:, None, :])[:, None])
+    g = total((us * r)[:, :, None] * beta[:, None, :])
+    return M, g, total(r ** 2)
+
+
+def encoded_rows(view, c: jax.Array, dtype) -> jax.Array:
+    """The rows of a view whose framebuffer encodes, (K, R + 1, 3) [row, channel]; c (K, R, 3)
+    its slots' corner colors (`statistics` reads the view's pixels)."""
+    c0 = jax.lax.stop_gradient(c)
+    M, g, rr = statistics(view, c0, dtype)                                  # (K, 3, R, R), (K, 3, R)
     L, inv = psd_cholesky(M)                                                # (K, 3, R, R), (K, 3, R)
     fitted = forward(L, inv, g)                                             # L⁻¹ g (K, 3, R)
-    left = jnp.sqrt(jnp.maximum(total(r ** 2) - jnp.sum(fitted ** 2, axis=-1), 0.0))
+    left = jnp.sqrt(jnp.maximum(rr - jnp.sum(fitted ** 2, axis=-1), 0.0))
     moved = jnp.einsum("kcji,kjc->kci", L, c - c0)                          # Lᵀ (c − c₀)
     rows = jnp.concatenate([moved + fitted, left[:, :, None]], axis=-1)     # (K, 3, R + 1)
     return jnp.swapaxes(rows, 1, 2)

@@ -97,26 +97,28 @@ class ViewData(eqx.Module):
     beta: np.ndarray | None = None
 
     def reduced(self) -> "ViewData":
-        out = eqx.tree_at(lambda v: (v.sel, v.linear, v.geometry.frags, v.geometry.flat_vertex),
-                          self, (None,) * 4, is_leaf=lambda x: x is None)
+        pixels = ("target", "sqrt_w")
         if self.slot is None:
-            return eqx.tree_at(lambda v: (v.target, v.sqrt_w), out, (None, None),
-                               is_leaf=lambda x: x is None)
-        # an encoding view's pixels, padded with weight 0 (to a few sizes: views of other
-        # scenes and masks with a similar count share one program)
-        size = pixel_slots(len(self.slot))
-        return eqx.tree_at(lambda v: (v.target, v.sqrt_w, v.slot, v.beta), out,
-                           tuple(padded(size, self.target, self.sqrt_w, self.slot, self.beta)))
+            out = eqx.tree_at(lambda v: (v.target, v.sqrt_w), self, (None, None),
+                              is_leaf=lambda x: x is None)
+        else:   # an encoding view keeps its pixels, padded (`_padded`)
+            out = self._padded(pixels + ("slot", "beta"), len(self.slot))
+        return eqx.tree_at(lambda v: (v.sel, v.linear, v.geometry.frags, v.geometry.flat_vertex),
+                           out, (None,) * 4, is_leaf=lambda x: x is None)
 
     def padded_pixels(self) -> "ViewData":
         """The view with its counted fragments padded with fragments of weight 0 (fragment 0
-        again: its rows are zero) to a few sizes, for the per-pixel residual: views of other
-        scenes and masks with a similar count share one program. `live_rows` says which rows
-        of the residual are real."""
-        size = pixel_slots(len(self.sel))
-        names = [n for n in ("sel", "target", "sqrt_w", "linear") if getattr(self, n) is not None]
-        return eqx.tree_at(lambda v: tuple(getattr(v, n) for n in names), self,
-                           tuple(padded(size, *(getattr(self, n) for n in names))))
+        again: its rows are zero), for the per-pixel residual (`Problem.live_rows` says which
+        rows of the residual are real)."""
+        return self._padded(("sel", "target", "sqrt_w", "linear"), len(self.sel))
+
+    def _padded(self, names: tuple, n: int) -> "ViewData":
+        """The per-pixel arrays `names` (those not None; n pixels) padded with zeros (weight
+        0) to `pixel_slots(n)`: views of other scenes and masks with a similar count share
+        one program."""
+        have = [k for k in names if getattr(self, k) is not None]
+        return eqx.tree_at(lambda v: tuple(getattr(v, k) for k in have), self,
+                           tuple(padded(pixel_slots(n), *(getattr(self, k) for k in have))))
 
 
 def prepare_view(geometry: ViewGeometry, eye, center, key: LightingKey, target: Target,

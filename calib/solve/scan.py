@@ -44,11 +44,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from model.framebuffer import srgb_encode
 from model.lighting import LightingKey
 from model.render import vertex_colors
 
 from ..problem.batch import each, stack
+from ..problem.encoded import statistics
 from ..problem.params import Params
 from ..problem.residual import padded, pixel_slots, view_lighting
 from ..problem.residual import rows as plain_rows
@@ -241,17 +241,8 @@ def _triangle_terms(view: ScanView, C) -> tuple:
         quad = jnp.einsum("krc,krs,ksc->k", C, view.G0, C) - 2 * jnp.einsum(
             "krc,kcr->k", C, view.b0)
         return view.G, resid, quad
-    K = C.shape[0]
-    slot, beta = jnp.asarray(view.slot), jnp.asarray(view.beta, C.dtype)
-    sw = jnp.asarray(view.sqrt_w, C.dtype)[:, None]
-    u = jnp.einsum("qr,qrc->qc", beta, C[slot])
-    value, slope = jax.jvp(srgb_encode, (u,), (jnp.ones_like(u),))
-    r = sw * (value - jnp.asarray(view.target, C.dtype))
-    us = jnp.asarray(view.usable, C.dtype) * sw * slope                    # (Q, 3)
-    total = lambda x: jax.ops.segment_sum(x, slot, K)
-    G = total((us * sw * slope)[:, :, None, None] * (beta[:, :, None] * beta[:, None, :])[:, None])
-    resid = jnp.swapaxes(total((us * r)[:, :, None] * beta[:, None, :]), 1, 2)
-    return G, resid, total(jnp.sum(r * r, axis=1))
+    G, g, rr = statistics(view, C, C.dtype, view.usable)
+    return G, jnp.swapaxes(g, 1, 2), jnp.sum(rr, axis=1)
 
 
 def _tangents(touch: list) -> list:
