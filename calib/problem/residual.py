@@ -38,7 +38,7 @@ from model.render import ViewGeometry, shade, vertex_colors
 from model.scene import resolve_lighting
 from model.state import Lighting
 
-from ..solve.programs import bucket
+from ..solve.programs import bucket, run_once
 from .color import delta_e_2000_srgb_terms
 from .batch import each
 from .encoded import encoded_rows, pixel_arrays
@@ -288,6 +288,7 @@ def full_rows(view: ViewData, state, dtype, loss: str = "rgb", scale: float = 2.
     return r.reshape(-1)
 
 
+@run_once
 def rows(spec: Spec, values: jnp.ndarray, data) -> jnp.ndarray:
     """The residual vector at physical `values` (n,); data = (batches of views (batch.stack),
     base State, prior), the prior (mean (n,), √weights (n,)) or None. One view's rows are

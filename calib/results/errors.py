@@ -20,7 +20,7 @@ from model.render import to_uint8
 
 from ..problem.color import delta_e_2000_srgb, srgb_to_linear
 from ..solve import programs
-from ..solve.programs import ahead, compiled
+from ..solve.programs import ahead, compiled, run_once
 
 KEYS = ("rmse_255", "delta_e_mean", "delta_e_p95", "delta_e_highlight", "ssim",
         "saturated_target", "saturated_fit")
@@ -44,6 +44,7 @@ def error_text(errors: dict) -> str:
                      else f"{LABELS.get(k, k)} {v}" for k, v in errors.items())
 
 
+@run_once
 def _delta_e(_, pred, target) -> jax.Array:
     return delta_e_2000_srgb(pred, target)
 

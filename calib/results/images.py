@@ -25,7 +25,7 @@ from model.lighting import LightingKey, lighting_key
 from model.render import ViewGeometry, image, prepare
 from ..problem.batch import each, stack
 from ..problem.residual import own_lighting, view_lighting
-from ..solve.programs import ahead, compiled
+from ..solve.programs import ahead, compiled, run_once
 
 
 class Shot(eqx.Module):
@@ -93,6 +93,7 @@ def fitted_images(problem, state, held: dict | None = None):
     return images[:n], dict(zip(held, images[n:]))
 
 
+@run_once
 def _scene_image(key, geometry, lighting) -> jax.Array:
     return image(geometry, lighting, key, jnp.float64)
 

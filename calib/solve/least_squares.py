@@ -23,7 +23,7 @@ import optimistix as optx
 from ..problem.params import Params, State
 from .descent import GroupedDampedNewton
 from .jacobian import seeds
-from .programs import ahead, compiled
+from .programs import ahead, compiled, run_once
 from .rows import Config, config, linearize, rows, structure_of
 from .solvers import SOLVERS, method
 from .stationary import KINK, NOT_STATIONARY, on_kink, one_value_gain, stationary
@@ -312,6 +312,7 @@ def solution_of(problem, solver: str, out, compile_s: float, run_s: float, start
                     start_cost + problem.const, solver, list(history), [stage], (r, J))
 
 
+@run_once
 def _state(groups: tuple, base: State, values: jax.Array) -> State:
     return Params(base, groups).state(values)
 

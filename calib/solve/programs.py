@@ -19,6 +19,12 @@ A process holds at most MAX_PROGRAMS programs, the least recently used dropped f
 call loads or compiles it again). Each holds its machine code in memory maps of its own, about
 a hundred for a fit's larger programs, and Linux allows a process 65,530 of them: unbounded,
 a process that fits some thirty reference scenes one after another is aborted by LLVM.
+
+On a CPU every program compiles without XLA's fusion emitters (LOOPS): that takes a quarter
+off the solves' and the scan's compile times and leaves their run times as they are. A program
+that a fit runs once or a few times (its images, their errors, the diagnosis' rows) is marked
+`@run_once` and compiles without the backend's optimizations too (RUN_ONCE), which halves its
+compile time for a few milliseconds of run time (docs/benchmarks.md, "Compile time").
 """
 
 from __future__ import annotations
@@ -45,6 +51,25 @@ _PENDING: dict = {}          # key -> Future of a program being compiled ahead (
 _LOCK = threading.Lock()
 _POOL: list = []             # the one background compiler thread, started on first use
 LIBRARIES = ("jax", "jaxlib", "equinox", "lineax", "optimistix", "numpy")
+
+
+# XLA's options on a CPU (see the module): for every program, and for one marked @run_once
+LOOPS = {"xla_cpu_use_fusion_emitters": False}
+RUN_ONCE = {**LOOPS, "xla_backend_optimization_level": 0}
+
+
+def run_once(fn):
+    """Mark `fn` as a program the fit runs once or a few times: compiled cheaply (RUN_ONCE)."""
+    fn.compiler_options = RUN_ONCE
+    return fn
+
+
+def _options(fn) -> dict | None:
+    """The XLA options fn compiles with on a CPU (LOOPS, or RUN_ONCE where it is marked);
+    elsewhere XLA's own."""
+    if jax.default_backend() != "cpu":
+        return None
+    return getattr(fn, "compiler_options", LOOPS)
 
 
 ROOT = Path(__file__).resolve().parents[2]   # the folder holding model/ and calib/
@@ -144,7 +169,7 @@ def _build(fn, static, tree, leaves, key, persist: bool, by_place: bool = True):
         program = jax.jit(flat)
     else:
         program = jax.jit(_exported(flat, kept, key, leaves).call)
-    exe = program.lower(*leaves).compile()
+    exe = program.lower(*leaves).compile(compiler_options=_options(fn))
     if by_place and material_names(exe.out_tree):
         raise TypeError(f"{fn.__qualname__}: its outputs hold material names, so its key must "
                         "keep them (compiled(..., by_place=False)): scenes named otherwise "

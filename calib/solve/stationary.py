@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..problem.residual import rows as plain_rows
-from .programs import compiled
+from .programs import compiled, run_once
 from .rows import Config, config
 
 NOT_STATIONARY = "not_stationary"   # the status of a "successful" end that is not stationary
@@ -118,6 +118,7 @@ KINK = (" (on a kink: the linear model, one-sided where a vertex color sits on i
         "promised a gain that no step tried on the cost itself gives)")
 
 
+@run_once
 def _trial_costs(cfg: Config, candidates: jax.Array, data) -> jax.Array:
     """(m,) Σr² at each row of `candidates` (m, n), one after another (one's memory)."""
     return jax.lax.map(lambda v: jnp.sum(plain_rows(cfg.spec, v, data) ** 2), candidates)
