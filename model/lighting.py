@@ -190,41 +190,77 @@ def _shade(key, lighting, eye_positions, eye_normals, material, modelview, mater
     signs = [sign(side) for side in sides]
     shin = [gather("shininess", side).reshape(-1, 1) for side in sides]
     acc = [[0.0, 0.0, 0.0] for _ in sides]  # A, D, S per side: light reaching each point
-    for lk, light in zip(key.lights, lighting.lights):
-        if lk is None:
-            continue
-        pos, spot_dir = _eye_light(light, modelview, dtype)
-        if lk.directional:
-            vp, _ = normalize(pos[:3])
-            vp = jnp.broadcast_to(vp, eye_positions.shape)
-            dist = None
-        else:
-            vp, dist = normalize(pos[:3] / pos[3] - eye_positions)
-        scale = jnp.ones(eye_positions.shape[:1] + (1,), dtype)
-        if lk.attenuated:
-            den = (light.constant_attenuation + light.linear_attenuation * dist
-                   + light.quadratic_attenuation * dist * dist)
-            scale = scale / jnp.maximum(den, ATTENUATION_FLOOR)
-        if lk.spot:
-            sd, _ = normalize(spot_dir)
-            t = jnp.maximum(jnp.sum(-vp * sd, axis=-1, keepdims=True), 0.0)
-            inside = t > jnp.maximum(jnp.cos(jnp.deg2rad(light.spot_cutoff)), 0.0)
-            cone = jnp.where(inside, safe_pow(t, light.spot_exponent), 0.0)
-            scale = scale * jnp.where(light.spot_cutoff == 180.0, 1.0, cone)
-        ndl = jnp.sum(n * vp, axis=-1, keepdims=True)
-        if lk.specular:
-            h, _ = normalize(vp + ve)
-            ndh = jnp.sum(n * h, axis=-1, keepdims=True)
-        for k, sg in enumerate(signs):
-            acc[k][0] = acc[k][0] + scale * light.ambient[:3]
-            acc[k][1] = acc[k][1] + scale * jnp.maximum(sg * ndl, 0.0) * light.diffuse[:3]
-            if lk.specular:
-                hl = safe_pow(jnp.maximum(sg * ndh, 0.0), shin[k])
-                acc[k][2] = acc[k][2] + scale * jnp.where(sg * ndl > 0, hl, 0.0) * light.specular[:3]
+    for terms in _each_light(key, lighting, lambda lk, light: _light_terms(
+            lk, light, modelview, eye_positions, n, ve, signs, shin)):
+        for k, (a, d, s) in enumerate(terms):
+            acc[k][0] = acc[k][0] + a
+            acc[k][1] = acc[k][1] + d
+            if s is not None:
+                acc[k][2] = acc[k][2] + s
     g = lighting.light_model.ambient[:3].astype(dtype)
     out = []
     for side, (a_sum, d_sum, s_sum) in zip(sides, acc):
         c = (gather("emission", side)[:, :3] + gather("ambient", side)[:, :3] * (g + a_sum)
              + gather("diffuse", side)[:, :3] * d_sum + gather("specular", side)[:, :3] * s_sum)
         out.append(materialize(jnp.clip(jnp.broadcast_to(c, eye_positions.shape), 0.0, 1.0)))
+    return out
+
+
+def _each_light(key: LightingKey, lighting: Lighting, terms) -> list:
+    """[terms(light key, light)] for the enabled lights, in GL's order. Lights of one key are
+    computed together, as one batch (`jax.vmap`): the program holds each key's code once, not
+    once per light (the thesis' five lights compile as one or two). The caller adds them up
+    one by one, in GL's order, as it would the lights' own terms."""
+    groups: dict = {}
+    for i, (lk, light) in enumerate(zip(key.lights, lighting.lights)):
+        if lk is not None:
+            groups.setdefault((lk, jax.tree_util.tree_structure(light)), []).append((i, light))
+    out = {}
+    for (lk, _), members in groups.items():
+        if len(members) == 1:
+            out[members[0][0]] = terms(lk, members[0][1])
+            continue
+        stacked = jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *[l for _, l in members])
+        batch = jax.vmap(lambda light, lk=lk: terms(lk, light))(stacked)
+        for j, (i, _) in enumerate(members):
+            out[i] = jax.tree_util.tree_map(lambda x, j=j: x[j], batch)
+    return [out[i] for i in sorted(out)]
+
+
+def _light_terms(lk: LightKey, light: Light, modelview, eye_positions, n, ve, signs,
+                 shin) -> list[tuple]:
+    """One light's (ambient (V, 3), diffuse (V, 3), specular (V, 3) or None) reaching the
+    points, per side: its attenuation and spot factor times its colors, n·VP and n·h."""
+    dtype = eye_positions.dtype
+    pos, spot_dir = _eye_light(light, modelview, dtype)
+    if lk.directional:
+        vp, _ = normalize(pos[:3])
+        vp = jnp.broadcast_to(vp, eye_positions.shape)
+        dist = None
+    else:
+        vp, dist = normalize(pos[:3] / pos[3] - eye_positions)
+    scale = jnp.ones(eye_positions.shape[:1] + (1,), dtype)
+    if lk.attenuated:
+        den = (light.constant_attenuation + light.linear_attenuation * dist
+               + light.quadratic_attenuation * dist * dist)
+        scale = scale / jnp.maximum(den, ATTENUATION_FLOOR)
+    if lk.spot:
+        sd, _ = normalize(spot_dir)
+        t = jnp.maximum(jnp.sum(-vp * sd, axis=-1, keepdims=True), 0.0)
+        inside = t > jnp.maximum(jnp.cos(jnp.deg2rad(light.spot_cutoff)), 0.0)
+        cone = jnp.where(inside, safe_pow(t, light.spot_exponent), 0.0)
+        scale = scale * jnp.where(light.spot_cutoff == 180.0, 1.0, cone)
+    ndl = jnp.sum(n * vp, axis=-1, keepdims=True)
+    if lk.specular:
+        h, _ = normalize(vp + ve)
+        ndh = jnp.sum(n * h, axis=-1, keepdims=True)
+    out = []
+    for k, sg in enumerate(signs):
+        a = scale * light.ambient[:3]
+        d = scale * jnp.maximum(sg * ndl, 0.0) * light.diffuse[:3]
+        s = None
+        if lk.specular:
+            hl = safe_pow(jnp.maximum(sg * ndh, 0.0), shin[k])
+            s = scale * jnp.where(sg * ndl > 0, hl, 0.0) * light.specular[:3]
+        out.append((a, d, s))
     return out
