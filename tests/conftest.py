@@ -12,7 +12,8 @@ tests reproducible, and one compilation cache for the whole session.
   once, not in every process.
 - They compile with cheap XLA CPU settings (TEST_XLA_FLAGS, unless XLA_FLAGS is set): the
   suite spends most of its time compiling programs it runs a few times, and these settings
-  take 40% of its CPU time off (docs/developer.md). The product keeps XLA's defaults.
+  take 40% of its CPU time off (docs/developer.md). The product sets level 0 only for
+  the programs a fit runs once (calib.solve.programs).
 """
 
 import os
