@@ -20,6 +20,9 @@ exposure, experiments/reference_exposure.py: at most 1% of its counted values at
 | ceiling        | and per fragment: every GL-side cause gone     | what is left: the lobe      |
 |                |                                                | (Blinn–Phong against GGX)   |
 |                |                                                | and the texture             |
+| fitted_rig     | the preset's fit again (Gouraud, display-space | what the thesis' placement  |
+|                | lighting), under the library's fitted rig      | of its lights costs         |
+|                | (`[rig] preset = "pbr_fitted"`, held)          |                             |
 
 The untextured twins of the textured folders (`masonry_plain`, `concrete_plain`,
 `wood_plain`: the material's mean albedo everywhere, experiments/references.py) run the same
@@ -52,14 +55,16 @@ from calib.results.record import now  # noqa: E402
 from calib.sweep import folder as sweep_folder  # noqa: E402
 
 FIGURES = ROOT / "docs" / "figures"
-# name: (preset_library mode, per fragment, free patterns, the library's albedo ties)
+# name: (preset_library mode, per fragment, free patterns, the library's albedo ties, the rig
+# preset: None for the folder's own, the thesis')
 CONFIGS = {
-    "thesis_gain": ("display", False, ["rig.attenuation"], False),
-    "preset": ("display", False, list(DEFAULT_FREE), False),
-    "per_fragment": ("display", True, list(DEFAULT_FREE), False),
-    "linear": ("linear", False, list(DEFAULT_FREE), True),
-    "linear_inverse": ("linear_inverse", False, list(DEFAULT_FREE), True),
-    "ceiling": ("linear_inverse", True, list(DEFAULT_FREE), True),
+    "thesis_gain": ("display", False, ["rig.attenuation"], False, None),
+    "preset": ("display", False, list(DEFAULT_FREE), False, None),
+    "per_fragment": ("display", True, list(DEFAULT_FREE), False, None),
+    "linear": ("linear", False, list(DEFAULT_FREE), True, None),
+    "linear_inverse": ("linear_inverse", False, list(DEFAULT_FREE), True, None),
+    "ceiling": ("linear_inverse", True, list(DEFAULT_FREE), True, None),
+    "fitted_rig": ("display", False, list(DEFAULT_FREE), False, "pbr_fitted"),
 }
 KEYS = ("delta_e_mean", "delta_e_p95", "delta_e_highlight", "rmse_255")
 TWIN = "_plain"   # the untextured twin of a textured folder: its mean albedo everywhere
@@ -69,6 +74,12 @@ TWINS = tuple(n + TWIN for n in lib.ALBEDO_TIED)
 def render_of(config: str) -> dict | None:
     """The `[render]` keys `config` adds to its mode's scene."""
     return {"shade_model": "phong"} if CONFIGS[config][1] else None
+
+
+def edit_of(config: str):
+    """The scene edit `config` makes: its rig preset in place of the folder's, or None."""
+    rig = CONFIGS[config][4]
+    return None if rig is None else (lambda doc: doc["rig"].update(preset=rig))
 
 
 def ties(name: str, config: str) -> list[str]:
@@ -90,7 +101,8 @@ def run(materials, work: Path) -> dict:
         outdir, seconds = lib.sweep(
             names, CONFIGS[config][0], work,
             [a for t in tie for a in ("--tie", t)] + [a for f in free for a in ("--free", f)]
-            + (["--no-init"] if config == "thesis_gain" else []), render_of(config), config)
+            + (["--no-init"] if config == "thesis_gain" else []), render_of(config), config,
+            edit_of(config))
         for name in names:
             rep = json.loads(sweep_folder.report(outdir, name).read_text())
             r = out[name, config] = {
