@@ -23,7 +23,7 @@ from ..problem.residual import Spec
 from ..problem.residual import rows as plain_rows
 from .jacobian import (coloring, columns, expand, grouped, selection, touches, unit_materials,
                        units)
-from .programs import ahead, compiled, run_once
+from .programs import ahead, compiled
 
 @dataclass(frozen=True)
 class Config:
