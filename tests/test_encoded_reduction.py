@@ -123,7 +123,7 @@ def test_the_shininess_scan_on_triangle_statistics_matches_its_pixel_rows(name, 
 
 
 def test_the_rows_call_no_lapack(tmp_path):
-    """The triangles' factoring is written out (encoded.psd_cholesky): a LAPACK eigh per view
+    """The triangles' factoring is written out (calib.solve.cholesky): a LAPACK eigh per view
     batch is a custom call, and two side by side in one program (a joint fit of two
     reference folders in linear light) deadlocked XLA's CPU thread pool."""
     reduced, _ = _problems("smooth_clamped", tmp_path)

@@ -17,11 +17,10 @@ per-pixel residual's cost, JᵀJ and Jᵀr at c = c₀, and every point is such 
 takes the same steps as on the per-pixel rows, at a length that follows the visible mesh,
 not the pixels (a triangle's rows are R + 1 per channel, R its corners: 3, or 1 flat). The
 per-pixel pass is a value only; no derivative goes through the encoding or the factoring.
-M_t is semidefinite (a triangle of one or two pixels has rank 1 or 2): `psd_cholesky` gives
-a pivot that vanishes a zero column, and L⁻¹ g then a zero row there (g lies in M's range).
-It is written out elementwise, for R ≤ 3: a LAPACK call per view batch would be a custom
-call, and two of them side by side in one program (a joint fit's files stack as several
-batches) deadlocked XLA's CPU thread pool on this 2-core box.
+M_t is semidefinite (a triangle of one or two pixels has rank 1 or 2):
+`calib.solve.cholesky.psd_cholesky` gives a pivot that vanishes a zero column, and L⁻¹ g
+then a zero row there (g lies in M's range); it is written out elementwise, with no LAPACK
+call (that module says why).
 
     slot, beta = pixel_arrays(frags, sel, inv, flat)    # prepare_view's, once
     M, g, rr = statistics(view, c, dtype)               # the start scan's normal equations
@@ -35,6 +34,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from model.framebuffer import srgb_encode
+
+from ..solve.cholesky import forward, psd_cholesky
 
 
 def pixel_arrays(frags, sel: np.ndarray, inv: np.ndarray, flat: bool) -> tuple:
@@ -83,29 +84,3 @@ def encoded_rows(view, c: jax.Array, dtype) -> jax.Array:
     moved = jnp.einsum("kcji,kjc->kci", L, c - c0)                          # Lᵀ (c − c₀)
     rows = jnp.concatenate([moved + fitted, left[:, :, None]], axis=-1)     # (K, 3, R + 1)
     return jnp.swapaxes(rows, 1, 2)
-
-
-def psd_cholesky(M: jax.Array, rtol: float = 1e-12) -> tuple[jax.Array, jax.Array]:
-    """(L (..., R, R) lower triangular with L Lᵀ = M, 1 / its diagonal (..., R), 0 where
-    the pivot vanishes) of symmetric semidefinite M (..., R, R): Cholesky's recurrence, a
-    pivot at or below rtol · M's largest diagonal entry taken as 0 with its column below."""
-    R = M.shape[-1]
-    tol = rtol * jnp.max(jnp.diagonal(M, axis1=-2, axis2=-1), axis=-1)
-    L = [[jnp.zeros(M.shape[:-2], M.dtype)] * R for _ in range(R)]
-    inv = []
-    for j in range(R):
-        d = M[..., j, j] - sum(L[j][k] ** 2 for k in range(j))
-        ok = d > tol
-        L[j][j] = jnp.where(ok, jnp.sqrt(jnp.where(ok, d, 1.0)), 0.0)
-        inv.append(jnp.where(ok, 1.0 / jnp.where(ok, L[j][j], 1.0), 0.0))
-        for i in range(j + 1, R):
-            L[i][j] = (M[..., i, j] - sum(L[i][k] * L[j][k] for k in range(j))) * inv[j]
-    return jnp.stack([jnp.stack(row, -1) for row in L], -2), jnp.stack(inv, -1)
-
-
-def forward(L: jax.Array, inv: jax.Array, g: jax.Array) -> jax.Array:
-    """L⁻¹ g (..., R) by forward substitution, 0 where L's pivot vanishes."""
-    v = []
-    for j in range(L.shape[-1]):
-        v.append((g[..., j] - sum(L[..., j, k] * v[k] for k in range(j))) * inv[..., j])
-    return jnp.stack(v, -1)

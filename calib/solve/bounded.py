@@ -26,6 +26,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .cholesky import psd_solve
+
 MAX_BLOCK = 6   # unknowns per block solved by enumeration (3^6 = 729 active sets)
 SWEEPS = 200
 
@@ -33,26 +35,6 @@ SWEEPS = 200
 def _patterns(b: int) -> np.ndarray:
     """(3^b, b) every active set: 0 free, 1 at the lower bound, 2 at the upper."""
     return np.array(list(itertools.product((0, 1, 2), repeat=b)), np.int32).reshape(-1, b)
-
-
-def _spd_solve(M: jax.Array, rhs: jax.Array) -> jax.Array:
-    """M⁻¹ rhs for a small symmetric positive definite M (b, b), by a Cholesky factorization
-    unrolled over the static b (a few scalar operations: no LAPACK call to batch)."""
-    b = M.shape[0]
-    L = [[None] * b for _ in range(b)]
-    for i in range(b):
-        for j in range(i + 1):
-            acc = M[i, j] - sum((L[i][k] * L[j][k] for k in range(j)), jnp.zeros((), M.dtype))
-            L[i][j] = jnp.sqrt(acc) if i == j else acc / L[j][j]
-    y = []
-    for i in range(b):  # L y = rhs
-        y.append((rhs[i] - sum((L[i][k] * y[k] for k in range(i)), jnp.zeros((), M.dtype)))
-                 / L[i][i])
-    x = [None] * b
-    for i in reversed(range(b)):  # Lᵀ x = y
-        x[i] = (y[i] - sum((L[k][i] * x[k] for k in range(i + 1, b)), jnp.zeros((), M.dtype))) \
-            / L[i][i]
-    return jnp.stack(x)
 
 
 def _cost(H, g, x):
@@ -75,7 +57,7 @@ def _enumerate(H: jax.Array, g: jax.Array, lo: float, hi: float) -> jax.Array:
         eye = jnp.eye(b, dtype=H.dtype)
         M = jnp.where(both, H, eye) + ridge * eye * free[:, None]
         rhs = jnp.where(free, g - H @ fixed, fixed)
-        x = jnp.where(free, _spd_solve(M, rhs), fixed)
+        x = jnp.where(free, psd_solve(M, rhs, rtol=0.0), fixed)
         span = hi - lo
         ok = jnp.all((x >= lo - 1e-9 * span) & (x <= hi + 1e-9 * span))
         x = jnp.clip(x, lo, hi)
