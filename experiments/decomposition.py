@@ -23,6 +23,9 @@ exposure, experiments/reference_exposure.py: at most 1% of its counted values at
 | fitted_rig     | the preset's fit again (Gouraud, display-space | what the thesis' placement  |
 |                | lighting), under the library's fitted rig      | of its lights costs         |
 |                | (`[rig] preset = "pbr_fitted"`, held)          |                             |
+| matte          | fitted_rig without the lobe: the specular held | what a fitted Blinn–Phong   |
+|                | at GL's default 0, ambient and diffuse fitted  | lobe buys a rough coat on   |
+|                | (the diffuse materials and their twins only)   | views it was not fitted to  |
 
 The untextured twins of the textured folders (`masonry_plain`, `concrete_plain`,
 `wood_plain`: the material's mean albedo everywhere, experiments/references.py) run the same
@@ -65,7 +68,10 @@ CONFIGS = {
     "linear_inverse": ("linear_inverse", False, list(DEFAULT_FREE), True, None),
     "ceiling": ("linear_inverse", True, list(DEFAULT_FREE), True, None),
     "fitted_rig": ("display", False, list(DEFAULT_FREE), False, "pbr_fitted"),
+    "matte": ("display", False, ["materials.*.ambient", "materials.*.diffuse"], False,
+              "pbr_fitted"),
 }
+MATTE = ("matte",)   # configurations without a lobe: for the diffuse materials only
 KEYS = ("delta_e_mean", "delta_e_p95", "delta_e_highlight", "rmse_255")
 TWIN = "_plain"   # the untextured twin of a textured folder: its mean albedo everywhere
 TWINS = tuple(n + TWIN for n in lib.ALBEDO_TIED)
@@ -77,9 +83,25 @@ def render_of(config: str) -> dict | None:
 
 
 def edit_of(config: str):
-    """The scene edit `config` makes: its rig preset in place of the folder's, or None."""
+    """The scene edit `config` makes: its rig preset in place of the folder's, and for a
+    matte one every material's specular at GL's default 0; or None."""
     rig = CONFIGS[config][4]
-    return None if rig is None else (lambda doc: doc["rig"].update(preset=rig))
+    if rig is None and config not in MATTE:
+        return None
+
+    def edit(doc):
+        if rig is not None:
+            doc["rig"].update(preset=rig)
+        if config in MATTE:
+            for material in doc["materials"].values():
+                material["specular"] = [0.0, 0.0, 0.0, 1.0]
+    return edit
+
+
+def applies(name: str, config: str) -> bool:
+    """Whether `config` is run for folder `name`: a matte one for the diffuse materials and
+    their twins only (a metal's color is its lobe)."""
+    return config not in MATTE or name.removesuffix(TWIN) in lib.ALBEDO_TIED
 
 
 def ties(name: str, config: str) -> list[str]:
@@ -93,7 +115,7 @@ def run(materials, work: Path) -> dict:
     """{(material, config): figures} of every fit, through one sweep per config and tie."""
     groups: dict = {}
     for config in CONFIGS:
-        for name in materials:
+        for name in (n for n in materials if applies(n, config)):
             groups.setdefault((config, tuple(ties(name, config))), []).append(name)
     out = {}
     for (config, tie), names in groups.items():
@@ -143,8 +165,8 @@ def figure(name: str, results: dict, path: Path) -> None:
     crop = brightest_crop(shown, target.counted)
     maps = {}
     for config in CONFIGS:
-        if not Path(results[name, config]["fitted"]).is_file():    # that fit failed
-            continue
+        if (name, config) not in results or not Path(results[name, config]["fitted"]).is_file():
+            continue    # not run for this folder, or that fit failed
         scene = load_scene(results[name, config]["fitted"])
         image, _ = view_image(scene, view, make_state(scene))
         de = np.full(target.counted.shape, np.nan)
@@ -181,8 +203,9 @@ def markdown(res: dict) -> str:
                   "| material | " + " | ".join(CONFIGS) + " |",
                   "|---|" + "---:|" * len(CONFIGS)]
         for m in mats:
-            lines.append(f"| {m} | " + " | ".join(f"{at[m, c]['holdout'][key]:.2f}"
-                                                 for c in CONFIGS) + " |")
+            lines.append(f"| {m} | " + " | ".join(
+                f"{at[m, c]['holdout'][key]:.2f}" if (m, c) in at else "—" for c in CONFIGS)
+                + " |")
         lines.append("")
     return "\n".join(lines)
 

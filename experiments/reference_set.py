@@ -1,6 +1,6 @@
 """The whole reference set and its study in one process, timed: every preset of the library
 fitted (experiments/preset_library.py, once, from an empty compilation cache) and the error
-taken apart per material and cause (experiments/decomposition.py, its 63 fits), the second
+taken apart per material and cause (experiments/decomposition.py, its 69 fits), the second
 running on the programs the first compiled.
 
     python experiments/reference_set.py [--out docs/reference_set.json]
