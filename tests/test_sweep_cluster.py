@@ -36,10 +36,23 @@ def _pid(record: dict) -> int:
     return int(record["worker"].rsplit(":", 1)[1])
 
 
+def _fitting(workers: list, done: dict):
+    """A worker in the middle of a fit: one that has finished none (it is on its first), or,
+    where both finished their first fits at once and went on to their next, the one using
+    the most CPU over a moment."""
+    first = [w for w in workers if w.pid not in {_pid(r) for r in done.values()}]
+    if first:
+        return first[0]
+    for w in workers:
+        w.cpu_percent(None)
+    time.sleep(0.2)
+    return max(workers, key=lambda w: w.cpu_percent(None))
+
+
 def test_a_local_cluster_that_loses_a_worker_finishes_every_fit(tmp_path):
-    """4 scenes on --jobs 2; once one fit is done, the worker that is still fitting is
-    killed (kill -9): Dask runs its fit again on a worker, and every row is there and right.
-    No worker outlives the sweep."""
+    """4 scenes on --jobs 2; once a fit is done, a worker that is still fitting is killed
+    (kill -9): Dask runs its fit again on a worker, and every row is there and right. No
+    worker outlives the sweep."""
     scenes, truth = write(tmp_path, 4)
     out = tmp_path / "out"
     sweep = start_sweep(scenes, out, "--jobs", "2")
@@ -48,9 +61,10 @@ def test_a_local_cluster_that_loses_a_worker_finishes_every_fit(tmp_path):
         workers = wait_for(lambda: w if len(w := _workers(me)) == 2 else None, 60,
                            "two workers")
         done = wait_for(lambda: records(out), 120, "the first fit")
-        busy = [w for w in workers if w.pid not in {_pid(r) for r in done.values()}]
-        assert busy and len(done) < 4, (sorted(done), busy)
-        busy[0].kill()
+        assert len(done) <= 2, sorted(done)      # both workers still have a fit to do
+        victim = _fitting(workers, done)
+        pending = set(truth) - set(records(out))  # read again: _fitting may take a moment
+        victim.kill()
         while sweep.poll() is None:              # the worker the nanny starts again, too
             try:
                 seen.update(_workers(me))
@@ -65,9 +79,10 @@ def test_a_local_cluster_that_loses_a_worker_finishes_every_fit(tmp_path):
         _, alive = psutil.wait_procs(list(seen), timeout=15)
         _stop(alive)
     assert not alive, f"{alive} outlived the sweep"
-    assert not busy[0].is_running()
+    assert not victim.is_running()
     check(out, truth)
-    assert busy[0].pid not in {_pid(r) for r in records(out).values()}   # its fit ran again
+    final = records(out)      # what was left when it died, another process fitted
+    assert all(_pid(final[name]) != victim.pid for name in pending), (victim.pid, final)
 
 
 def _started(argv, log: Path, **kw) -> subprocess.Popen:
