@@ -22,8 +22,8 @@ a process that fits some thirty reference scenes one after another is aborted by
 
 On a CPU every program compiles without XLA's fusion emitters (LOOPS): that takes a quarter
 off the solves' and the scan's compile times and leaves their run times as they are. A program
-that a fit runs once or a few times (CIEDE2000 of its images, the residual, the stationarity
-trials) is marked `@run_once` and compiles without the backend's optimizations too
+that a fit runs once or a few times (CIEDE2000 of its images, the residual, the state) is
+marked `@run_once` and compiles without the backend's optimizations too
 (RUN_ONCE), which halves its compile time for a few milliseconds of run time
 (docs/benchmarks.md, "Compile time").
 """

@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..problem.residual import rows as plain_rows
-from .programs import compiled, run_once
+from .programs import compiled
 from .rows import Config, config
 
 NOT_STATIONARY = "not_stationary"   # the status of a "successful" end that is not stationary
@@ -118,9 +118,11 @@ KINK = (" (on a kink: the linear model, one-sided where a vertex color sits on i
         "promised a gain that no step tried on the cost itself gives)")
 
 
-@run_once
 def _trial_costs(cfg: Config, candidates: jax.Array, data) -> jax.Array:
-    """(m,) Σr² at each row of `candidates` (m, n), one after another (one's memory)."""
+    """(m,) Σr² at each row of `candidates` (m, n), one after another (one's memory). Not
+    `run_once`: its hundreds of residuals run 0.19 s unoptimized against 0.03–0.05 s
+    (the thesis frame at 512², 409 trials), more than the 0.22 s of compile it saves, and a
+    process with a cache folder pays only the run."""
     return jax.lax.map(lambda v: jnp.sum(plain_rows(cfg.spec, v, data) ** 2), candidates)
 
 
