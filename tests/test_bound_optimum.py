@@ -69,3 +69,21 @@ def test_lm_stopped_on_the_kink_is_not_called_converged(fitted):
     assert lm.status == "not_stationary" and not lm.success, lm.stages
     assert fitted.solution.stages[0] == f"lm: not_stationary after {lm.steps} steps"
     assert fitted.solution.cost < lm.cost
+
+
+def test_an_end_short_of_stationary_says_how_far_and_a_stationary_one_says_nothing(fitted):
+    """L-BFGS-B's own test (ftol) can stop where one value alone would still lower the cost:
+    its stage then says by how much. The fit's end is stationary, and its stages say nothing
+    of the kind; LM's end alone, which is not, gets the note with the one-value gain."""
+    from calib.solve.least_squares import _short_of_stationary
+    from calib.solve.stationary import one_value_gain
+
+    problem = fitted.problem
+    r, J = linearize(problem, fitted.values)
+    assert _short_of_stationary(problem, fitted.values, r, J) == ""
+    assert not any("ftol" in stage for stage in fitted.solution.stages)
+    lm = solve(problem, "lm", start=fitted.start, polish=False)
+    r, J = linearize(problem, lm.values)
+    note = _short_of_stationary(problem, lm.values, r, J)
+    gain = one_value_gain(lm.values, r, J, problem.params.bounds()) / (float(r @ r) + problem.const)
+    assert note.endswith(f"would still lower the cost by {gain:.1e} of it") and gain > 1e-6, note

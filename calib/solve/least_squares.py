@@ -217,17 +217,31 @@ def _bounded(problem, start, max_steps, rtol, progress) -> Solution:
     status = "successful" if res.success else ("max_steps_reached" if res.nit >= max_steps
                                                else "failed")
     stage = f"l-bfgs-b (bounds as they are): {status} after {int(res.nit)} steps"
+    r, J = linearize(problem, values)
     if status == "failed":      # its line search found no lower cost along its direction
-        r, J = linearize(problem, values)
         if on_kink(problem, values, r, J):
             status = "successful"
             stage = f"l-bfgs-b (bounds as they are): {res.message} after {int(res.nit)} " \
                     f"steps{KINK}"
+    elif status == "successful":
+        stage += _short_of_stationary(problem, values, r, J)
     return Solution(problem, values, state_of(params, values, dtype), status,
                     status == "successful", int(res.nit), t1 - t0, t2 - t1,
                     float(res.fun) + problem.const,
                     history[0] + problem.const if history else float("nan"), "l-bfgs-b",
-                    history if progress is not None else [], [stage])
+                    history if progress is not None else [], [stage], (r, J))
+
+
+def _short_of_stationary(problem, values, r, J) -> str:
+    """What a stage adds where L-BFGS-B stopped on its relative-reduction test (ftol) at a
+    point the one-value test (calib.solve.stationary) calls not stationary: how much of the
+    cost one value alone would still remove. An empty string where the end is stationary."""
+    cost = float(r @ r) + problem.const
+    gain = one_value_gain(values, r, J, problem.params.bounds())
+    if stationary(gain, cost, problem.n_values):
+        return ""
+    return (f", on its relative-reduction test (ftol); one value alone would still lower the "
+            f"cost by {gain / cost:.1e} of it")
 
 
 def program_static(problem, solver="lm", max_steps=200, rtol=1e-6, atol=1e-8,
