@@ -93,8 +93,7 @@ def edit_of(config: str):
         if rig is not None:
             doc["rig"].update(preset=rig)
         if config in MATTE:
-            for material in doc["materials"].values():
-                material["specular"] = [0.0, 0.0, 0.0, 1.0]
+            lib.matte(doc)
     return edit
 
 

@@ -14,7 +14,6 @@ The held-out rig's references are experiments/splits.py's (examples/references/h
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 import time
@@ -24,34 +23,23 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "experiments"))
 
-import jax.numpy as jnp  # noqa: E402
-
 import preset_library as lib  # noqa: E402
 import splits  # noqa: E402
 from calib import DEFAULT_FREE, fit  # noqa: E402
 from calib.results.errors import summary  # noqa: E402
 from calib.results.record import now  # noqa: E402
-from model import Lighting  # noqa: E402
 
 VARIANTS = {"lobe": DEFAULT_FREE, "matte": ("materials.*.ambient", "materials.*.diffuse")}
 KEYS = ("delta_e_mean", "delta_e_highlight")
 
 
-def matte(scene):
-    """`scene` with every material's specular at GL's default (0, 0, 0, 1)."""
-    lighting = scene.lighting
-    dark = {name: dataclasses.replace(m, specular=jnp.zeros_like(m.specular).at[3].set(1.0))
-            for name, m in lighting.materials.items()}
-    return dataclasses.replace(scene, lighting=Lighting(lighting.lights, dark,
-                                                         lighting.light_model))
-
-
 def row(name: str, variant: str) -> dict:
     """Folder `name` fitted as `variant` (VARIANTS) under the thesis' rig, display values,
     and its held-out errors: the folder's held-out views and the held-out rig."""
-    scene = lib.mode_scene(splits.REFS / name, "display")
+    scene = lib.mode_scene(splits.REFS / name, "display",
+                           edit=lib.matte if variant == "matte" else None)
     t0 = time.perf_counter()
-    result = fit(matte(scene) if variant == "matte" else scene, VARIANTS[variant])
+    result = fit(scene, VARIANTS[variant])
     views = summary(list(result.holdout.values()))
     rig = splits.rig_errors(name, result.state.lighting.materials, "display")
     return {"folder": name, "variant": variant, "status": result.solution.status,

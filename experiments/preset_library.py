@@ -91,10 +91,17 @@ def mode_text(folder: Path, mode: str, render: dict | None = None, edit=None) ->
     return tomli_w.dumps(doc)
 
 
-def mode_scene(folder: Path, mode: str, render: dict | None = None):
+def mode_scene(folder: Path, mode: str, render: dict | None = None, edit=None):
     """`folder`'s reference scene as `mode_text` draws it, loaded (its files read from
     `folder`)."""
-    return loads_scene(mode_text(folder, mode, render), folder, str(folder / "scene.toml"))
+    return loads_scene(mode_text(folder, mode, render, edit), folder,
+                       str(folder / "scene.toml"))
+
+
+def matte(doc: dict) -> None:
+    """A `mode_text` edit: every material's specular at GL's default (0, 0, 0, 1), no lobe."""
+    for material in doc["materials"].values():
+        material["specular"] = [0.0, 0.0, 0.0, 1.0]
 
 
 def scene_file(name: str, mode: str, folder: Path, render: dict | None = None,

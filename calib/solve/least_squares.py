@@ -232,16 +232,22 @@ def _bounded(problem, start, max_steps, rtol, progress) -> Solution:
                     history if progress is not None else [], [stage], (r, J))
 
 
-def _short_of_stationary(problem, values, r, J) -> str:
-    """What a stage adds where L-BFGS-B stopped on its relative-reduction test (ftol) at a
-    point the one-value test (calib.solve.stationary) calls not stationary: how much of the
-    cost one value alone would still remove. An empty string where the end is stationary."""
+def _left_gain(problem, values, r, J) -> float:
+    """The share of the cost that one value alone would still remove at `values`, by the
+    one-value test (calib.solve.stationary); 0.0 where that test calls the point stationary.
+    r, J: the residual and its Jacobian there."""
     cost = float(r @ r) + problem.const
     gain = one_value_gain(values, r, J, problem.params.bounds())
-    if stationary(gain, cost, problem.n_values):
-        return ""
+    return 0.0 if stationary(gain, cost, problem.n_values) else gain / cost
+
+
+def _short_of_stationary(problem, values, r, J) -> str:
+    """What a stage adds where L-BFGS-B stopped on its relative-reduction test (ftol) at a
+    point the one-value test calls not stationary: how much of the cost one value alone
+    would still remove. An empty string where the end is stationary."""
+    left = _left_gain(problem, values, r, J)
     return (f", on its relative-reduction test (ftol); one value alone would still lower the "
-            f"cost by {gain / cost:.1e} of it")
+            f"cost by {left:.1e} of it") if left else ""
 
 
 def program_static(problem, solver="lm", max_steps=200, rtol=1e-6, atol=1e-8,
@@ -315,8 +321,7 @@ def solution_of(problem, solver: str, out, compile_s: float, run_s: float, start
     code = int(code)
     status = RESULT_NAMES[code] if code < len(RESULT_NAMES) else "failed"
     kink = False
-    if code == 0 and not stationary(one_value_gain(values, r, J, params.bounds()),
-                                     cost + problem.const, problem.n_values):
+    if code == 0 and _left_gain(problem, values, r, J):
         kink = on_kink(problem, values, r, J)
         status = status if kink else NOT_STATIONARY
     stage = f"{solver}: {status} after {int(steps)} steps" + (KINK if kink else "")
