@@ -40,7 +40,8 @@ import reference_materials as rm  # noqa: E402
 from model.render import prepare  # noqa: E402
 from model.scene import loads_scene  # noqa: E402
 from model.shapes import box  # noqa: E402
-from references import FINE, _toml, masks  # noqa: E402
+from reference_folders import FINE, _toml  # noqa: E402
+from references import masks  # noqa: E402
 
 SEED = 2016
 MATERIAL = "concrete"                 # reference_materials.MATERIALS entry, GL preset of its name

@@ -56,6 +56,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import mitsuba_scene as ms  # noqa: E402
 import preset_library as lib  # noqa: E402
 import reference_exposure as rx  # noqa: E402
+import reference_folders as folders  # noqa: E402
 import references as refs  # noqa: E402
 from calib import DEFAULT_FREE, fit, make_state  # noqa: E402
 from calib.problem.params import State  # noqa: E402
@@ -70,7 +71,7 @@ from model.state import Lighting  # noqa: E402
 REFS = ROOT / "examples" / "references"
 HELD = REFS / "heldout_rig"
 INDEX = HELD / "heldout_rig.json"
-MATERIALS = refs.TRIO_MATERIALS
+MATERIALS = folders.TRIO_MATERIALS
 LIGHTS = ((90.0, 50.0, 10.0, 1.0),     # (azimuth from +z toward +x, elevation) in degrees,
           (250.0, 15.0, 10.0, 0.35))   # distance from the center in m, gain on the rig's colors
 SPLITS = {"free": (), "tied": ("materials.(*).{ambient,diffuse}",)}
@@ -83,7 +84,7 @@ def rig_colors(name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(diffuse, specular, environment) (3,): the thesis rig's light colors and its
     environment radiance for folder `name`'s cameras (mitsuba_scene.rig_lights: the light
     model's ambient plus the five lights' ambient, attenuated, at the center)."""
-    rig, view = preset("rigs", "thesis"), refs.views_of(name)[0]
+    rig, view = preset("rigs", "thesis"), folders.views_of(name)[0]
     _, environment = ms.rig_lights(view["eye"], view["center"])
     return (np.asarray(rig["diffuse"][:3], np.float64),
             np.asarray(rig["specular"][:3], np.float64), environment)
@@ -106,7 +107,7 @@ def mitsuba_lighting(name: str) -> tuple[list[dict], np.ndarray]:
     diffuse, _, ambient = rig_colors(name)
     lights = [dict(position=p, intensity=np.pi * diffuse * g * d * d, distance=d,
                    attenuation=1.0)
-              for p, (_, _, d, g) in zip(light_positions(refs.FOLDERS[name]["center"]), LIGHTS)]
+              for p, (_, _, d, g) in zip(light_positions(folders.FOLDERS[name]["center"]), LIGHTS)]
     return lights, ambient
 
 
@@ -114,11 +115,11 @@ def gl_lighting(name: str, gain: float) -> list[str]:
     """The scene file's lines for folder `name`'s held-out rig, every light value times
     `gain` (k_h/k_t)."""
     diffuse, specular, ambient = rig_colors(name)
-    center = refs.FOLDERS[name]["center"]
-    rgba = lambda c: refs._toml([round(float(x), 6) for x in c] + [1.0])
+    center = folders.FOLDERS[name]["center"]
+    rgba = lambda c: folders._toml([round(float(x), 6) for x in c] + [1.0])
     lines = ["[light_model]", 'preset = "thesis"', f"ambient = {rgba(gain * ambient)}", ""]
     for p, (_, _, d, g) in zip(light_positions(center), LIGHTS):
-        where = refs._toml([round(float(x), 4) for x in p] + [1.0])
+        where = folders._toml([round(float(x), 4) for x in p] + [1.0])
         lines += ["[[lights]]", f"position = {where}", 'frame = "world"',
                   "ambient = [0.0, 0.0, 0.0, 1.0]", f"diffuse = {rgba(gain * g * diffuse)}",
                   f"specular = {rgba(gain * g * specular)}",
@@ -128,8 +129,8 @@ def gl_lighting(name: str, gain: float) -> list[str]:
 
 
 def held_scene_text(name: str, size: int, exposure: float, gain: float) -> str:
-    """scene.toml of the held-out rig's folder `name` (references.scene_toml, lit by it)."""
-    return refs.scene_toml(name, size, exposure, gl_lighting(name, gain),
+    """scene.toml of the held-out rig's folder `name` (reference_folders.scene_toml, lit by it)."""
+    return folders.scene_toml(name, size, exposure, gl_lighting(name, gain),
                            by="experiments/splits.py", index="heldout_rig.json")
 
 
@@ -142,9 +143,9 @@ def render_folder(mi, name: str, size: int, spp: int, camera_exposure: float) ->
     out.mkdir(parents=True, exist_ok=True)
     scenes = refs.folder_scenes(mi, name, size, n_lights=len(LIGHTS))
     lighting = mitsuba_lighting(name)
-    scene = refs.gl_scene(held_scene_text(name, size, 1.0, 1.0), out)
+    scene = folders.gl_scene(held_scene_text(name, size, 1.0, 1.0), out)
     rendered, entries = [], []
-    for i, view in enumerate(refs.views_of(name)):
+    for i, view in enumerate(folders.views_of(name)):
         r = refs.render_view(mi, scenes, view, size, spp, SEED + i, lighting)
         counted, counts = refs.masks(r, prepare(scene, i).frags.coverage())
         rendered.append((r, counted))
@@ -182,7 +183,7 @@ def render_all(names, size: int, spp: int) -> None:
               f"{index['folders'][name]['camera_exposure']:.4g}", flush=True)
     index.update(generator=f"{COMMAND} --render", variant=variant, mitsuba=mi.__version__,
                  lights=[dict(azimuth_deg=a, elevation_deg=e, distance=d, gain=g)
-                         for a, e, d, g in LIGHTS], encoding=refs.ENCODING)
+                         for a, e, d, g in LIGHTS], encoding=folders.ENCODING)
     INDEX.write_text(json.dumps(index, indent=1) + "\n")
 
 
@@ -203,7 +204,7 @@ def noise(names, view: int = 0) -> dict:
     for name in names:
         e, size = index[name], index[name]["size"]
         r = refs.render_view(mi, refs.folder_scenes(mi, name, size, n_lights=len(LIGHTS)),
-                             refs.views_of(name)[view], size, e["views"][view]["spp"],
+                             folders.views_of(name)[view], size, e["views"][view]["spp"],
                              SEED + 100 + view, mitsuba_lighting(name))
         again = np.rint(np.clip(r["rgb"] / e["storage_scale"], 0, 1) * 65535) / 65535
         stored = read_png16(HELD / name / f"view{view}.png") / 65535.0

@@ -28,16 +28,16 @@ def test_the_twins_are_derived_from_their_textured_folders():
     material its original's coat with a constant albedo; not among the six materials the
     preset library and the splits fit."""
     import preset_library
+    import reference_folders as folders
     import reference_materials as rm
-    import references as refs
 
-    assert rm.TWINS == TWINS and set(TWINS) <= set(refs.FOLDERS) and set(TWINS) <= set(INDEX)
-    assert set(TWINS).isdisjoint(set(refs.TRIO_MATERIALS) | set(preset_library.MATERIALS))
+    assert rm.TWINS == TWINS and set(TWINS) <= set(folders.FOLDERS) and set(TWINS) <= set(INDEX)
+    assert set(TWINS).isdisjoint(set(folders.TRIO_MATERIALS) | set(preset_library.MATERIALS))
     for twin in TWINS:
-        original = refs.FOLDERS[twin]["twin_of"]
+        original = folders.FOLDERS[twin]["twin_of"]
         assert twin == original + "_plain" and "albedo" in rm.MATERIALS[original]
-        assert refs.FOLDERS[twin] == {**refs.FOLDERS[original], "twin_of": original,
-                                      "materials": {original: twin}}
+        assert folders.FOLDERS[twin] == {**folders.FOLDERS[original], "twin_of": original,
+                                         "materials": {original: twin}}
         m, o = rm.material(twin), rm.MATERIALS[original]
         assert {k: v for k, v in m.items() if k not in ("albedo", "sources")} == \
             {k: v for k, v in o.items() if k not in ("albedo", "sources")}

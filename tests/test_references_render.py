@@ -169,15 +169,15 @@ def test_scene_files_load_and_masks_lie_on_the_gl_mesh():
     counted mask pixel is covered by the project's rasterization of the GL-side mesh (a
     mirrored or shifted camera would fail here)."""
     import imageio.v3 as iio
-    import references as refs
+    import reference_folders as folders
     from model.render import prepare
 
-    for name in refs.FOLDERS:
+    for name in folders.FOLDERS:
         path = REFS / name / "scene.toml"
         doc = tomllib.loads(path.read_text())
         assert len(doc["views"]) == 6
         assert sum(v.get("holdout", False) for v in doc["views"]) == 2
-        scene = refs.gl_scene(path.read_text(), path.parent)
+        scene = folders.gl_scene(path.read_text(), path.parent)
         for i, view in enumerate(scene.views):
             mask = iio.imread(view.mask) > 0
             covered = prepare(scene, i).frags.coverage()
