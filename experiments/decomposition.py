@@ -29,7 +29,10 @@ exposure, experiments/reference_exposure.py: at most 1% of its counted values at
 
 The untextured twins of the textured folders (`masonry_plain`, `concrete_plain`,
 `wood_plain`: the material's mean albedo everywhere, experiments/references.py) run the same
-configurations: a textured material's gap to its twin is what its texture costs.
+configurations: a textured material's gap to its twin is what its texture costs. A textured
+reference's brightest 5% are partly its palest texels, which a uniform material cannot match;
+so each textured folder's held-out views are also scored on the **lit highlight**, the pixels
+of its twin's brightest 5% in the same view (where the light, not the texture, is brightest).
 
 Every fit runs through `calib fit`'s sweep, in this process (one sweep per configuration and
 tie), its figures read back from each fit's REPORT.json. Figures: per material, the held-out
@@ -54,8 +57,13 @@ import numpy as np  # noqa: E402
 
 import preset_library as lib  # noqa: E402
 from calib import DEFAULT_FREE  # noqa: E402
+from calib.problem.params import make_state  # noqa: E402
+from calib.problem.targets import load_target  # noqa: E402
+from calib.results.errors import delta_e, highlight  # noqa: E402
+from calib.results.images import view_image  # noqa: E402
 from calib.results.record import now  # noqa: E402
 from calib.sweep import folder as sweep_folder  # noqa: E402
+from model import load_scene, to_uint8  # noqa: E402
 
 FIGURES = ROOT / "docs" / "figures"
 # name: (preset_library mode, per fragment, free patterns, the library's albedo ties, the rig
@@ -75,6 +83,24 @@ MATTE = ("matte",)   # configurations without a lobe: for the diffuse materials 
 KEYS = ("delta_e_mean", "delta_e_p95", "delta_e_highlight", "rmse_255")
 TWIN = "_plain"   # the untextured twin of a textured folder: its mean albedo everywhere
 TWINS = tuple(n + TWIN for n in lib.ALBEDO_TIED)
+
+
+def lit_highlight(scene, state, twin: Path) -> float:
+    """Mean ΔE00 of `state` drawn in `scene`'s held-out views over the pixels of the untextured
+    `twin` folder's brightest 5% in the same views (pixel-weighted over the views)."""
+    twin_scene = lib.mode_scene(twin, "display")
+    errors = []
+    for i, view in enumerate(scene.views):
+        if not view.holdout:
+            continue
+        image, covered = view_image(scene, i, state)
+        target = load_target(scene, i)
+        plain = load_target(twin_scene, i)
+        lit = highlight(plain.display(float(twin_scene.views[i].exposure)),
+                        plain.counted & covered) & target.counted
+        shown = target.display(float(state.views[i].exposure))
+        errors.append(delta_e((to_uint8(image) / 255.0)[lit], shown[lit]))
+    return float(np.concatenate(errors).mean())
 
 
 def render_of(config: str) -> dict | None:
@@ -135,6 +161,11 @@ def run(materials, work: Path) -> dict:
                 "fitted": str(sweep_folder.fitted(outdir, name)),
                 "parameters": {k: v["value"] for k, v in rep["parameters"].items()
                                if k.startswith("rig.")}}
+            twin = lib.REFS / (name + TWIN)
+            if twin.is_dir() and Path(r["fitted"]).is_file():
+                scene = load_scene(r["fitted"])
+                r["holdout"]["delta_e_lit_highlight"] = lit_highlight(scene, make_state(scene),
+                                                                      twin)
             h = r["holdout"]
             print(f"  {name:18s} {config:15s} {r['seconds']:6.1f} s  {r['status']}, "
                   f"{r['steps']} steps  held out ΔE00 {h['delta_e_mean']:.2f} (highlight "
@@ -150,11 +181,6 @@ def figure(name: str, results: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from calib.problem.params import make_state
-    from calib.problem.targets import load_target
-    from calib.results.errors import delta_e
-    from calib.results.images import view_image
-    from model import load_scene, to_uint8
     from reference_study import brightest_crop
 
     first = load_scene(results[name, "preset"]["fitted"])
@@ -197,13 +223,16 @@ def markdown(res: dict) -> str:
     mats = list(dict.fromkeys(r["material"] for r in rows))
     at = {(r["material"], r["config"]): r for r in rows}
     lines = []
-    for key, title in (("delta_e_mean", "mean"), ("delta_e_highlight", "highlight")):
+    for key, title in (("delta_e_mean", "mean"), ("delta_e_highlight", "highlight"),
+                       ("delta_e_lit_highlight", "lit highlight (the untextured twin's "
+                        "brightest 5%)")):
         lines += [f"Held-out ΔE00, {title}:", "",
                   "| material | " + " | ".join(CONFIGS) + " |",
                   "|---|" + "---:|" * len(CONFIGS)]
-        for m in mats:
+        for m in (m for m in mats if key in at[m, "preset"]["holdout"]):
             lines.append(f"| {m} | " + " | ".join(
-                f"{at[m, c]['holdout'][key]:.2f}" if (m, c) in at else "—" for c in CONFIGS)
+                f"{at[m, c]['holdout'][key]:.2f}" if key in at.get((m, c), {}).get("holdout", {})
+                else "—" for c in CONFIGS)
                 + " |")
         lines.append("")
     return "\n".join(lines)

@@ -33,43 +33,20 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "experiments"))
 
 import preset_library as lib  # noqa: E402
+from decomposition import TWIN, lit_highlight  # noqa: E402
 import splits  # noqa: E402
 from calib import DEFAULT_FREE, fit  # noqa: E402
-from calib.problem.targets import load_target  # noqa: E402
-from calib.results.errors import delta_e, highlight, summary  # noqa: E402
-from calib.results.images import view_image  # noqa: E402
+from calib.results.errors import summary  # noqa: E402
 from calib.results.record import now  # noqa: E402
-from model.render import to_uint8  # noqa: E402
 
 VARIANTS = {"thesis": ["rig.attenuation"], "lobe": list(DEFAULT_FREE),
             "matte": ["materials.*.ambient", "materials.*.diffuse"]}
 KEYS = ("delta_e_mean", "delta_e_highlight")
-TWIN = "_plain"
-
-
-def lit_highlight(scene, state, twin: Path) -> float:
-    """Mean ΔE00 of `state` drawn in `scene`'s held-out views over the pixels of the untextured
-    `twin` folder's brightest 5% in the same views (pixel-weighted over the views)."""
-    twin_scene = lib.mode_scene(twin, "display")
-    errors = []
-    for i, view in enumerate(scene.views):
-        if not view.holdout:
-            continue
-        image, covered = view_image(scene, i, state)
-        target = load_target(scene, i)
-        plain = load_target(twin_scene, i)
-        lit = highlight(plain.display(float(twin_scene.views[i].exposure)),
-                        plain.counted & covered) & target.counted
-        shown = target.display(float(state.views[i].exposure))
-        errors.append(delta_e((to_uint8(image) / 255.0)[lit], shown[lit]))
-    return float(np.concatenate(errors).mean())
 
 
 def cross_validated(name: str, variant: str, mode: str, tie: list) -> dict:
