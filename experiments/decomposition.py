@@ -26,6 +26,9 @@ exposure, experiments/reference_exposure.py: at most 1% of its counted values at
 | matte          | fitted_rig without the lobe: the specular held | what a fitted Blinn–Phong   |
 |                | at GL's default 0, ambient and diffuse fitted  | lobe buys a rough coat on   |
 |                | (the diffuse materials and their twins only)   | views it was not fitted to  |
+| twin_render    | no fit, no GL: the untextured twin's own       | what the texture costs any  |
+|                | render (Mitsuba's), 8-bit, against the         | uniform material, however   |
+|                | textured reference (textured folders only)     | exactly it is drawn         |
 
 The untextured twins of the textured folders (`masonry_plain`, `concrete_plain`,
 `wood_plain`: the material's mean albedo everywhere, experiments/references.py) run the same
@@ -59,11 +62,11 @@ import preset_library as lib  # noqa: E402
 from calib import DEFAULT_FREE  # noqa: E402
 from calib.problem.params import make_state  # noqa: E402
 from calib.problem.targets import load_target  # noqa: E402
-from calib.results.errors import delta_e, highlight  # noqa: E402
+from calib.results.errors import delta_e, highlight, image_errors, summary  # noqa: E402
 from calib.results.images import view_image  # noqa: E402
 from calib.results.record import now  # noqa: E402
 from calib.sweep import folder as sweep_folder  # noqa: E402
-from model import load_scene, to_uint8  # noqa: E402
+from model import load_scene, prepare, to_uint8  # noqa: E402
 
 FIGURES = ROOT / "docs" / "figures"
 # name: (preset_library mode, per fragment, free patterns, the library's albedo ties, the rig
@@ -83,6 +86,16 @@ MATTE = ("matte",)   # configurations without a lobe: for the diffuse materials 
 KEYS = ("delta_e_mean", "delta_e_p95", "delta_e_highlight", "rmse_255")
 TWIN = "_plain"   # the untextured twin of a textured folder: its mean albedo everywhere
 TWINS = tuple(n + TWIN for n in lib.ALBEDO_TIED)
+TWIN_RENDER = "twin_render"   # no fit: the twin's own render, scored against its textured folder
+COLUMNS = (*CONFIGS, TWIN_RENDER)
+
+
+def lit_pixels(twin_scene, i: int, covered: np.ndarray, counted: np.ndarray) -> np.ndarray:
+    """(H, W) bool: the `counted` pixels among the untextured twin's brightest 5% of view i
+    (`twin_scene`: the twin folder's scene; `covered`: the pixels the GL scene covers)."""
+    plain = load_target(twin_scene, i)
+    return highlight(plain.display(float(twin_scene.views[i].exposure)),
+                     plain.counted & covered) & counted
 
 
 def lit_highlight(scene, state, twin: Path) -> float:
@@ -95,12 +108,34 @@ def lit_highlight(scene, state, twin: Path) -> float:
             continue
         image, covered = view_image(scene, i, state)
         target = load_target(scene, i)
-        plain = load_target(twin_scene, i)
-        lit = highlight(plain.display(float(twin_scene.views[i].exposure)),
-                        plain.counted & covered) & target.counted
+        lit = lit_pixels(twin_scene, i, covered, target.counted)
         shown = target.display(float(state.views[i].exposure))
         errors.append(delta_e((to_uint8(image) / 255.0)[lit], shown[lit]))
     return float(np.concatenate(errors).mean())
+
+
+def twin_render(name: str) -> dict:
+    """The untextured twin's own render (Mitsuba's, no GL), 8-bit, scored as a fit of
+    textured folder `name` is, on its held-out views at the folder's camera exposure: what a
+    uniform material of the texture's mean albedo, drawn without any error, scores."""
+    index = json.loads((lib.REFS / "references.json").read_text())["folders"]
+    scene = lib.mode_scene(lib.REFS / name, "display")
+    twin_scene = lib.mode_scene(lib.REFS / (name + TWIN), "display")
+    gain = index[name]["camera_exposure"] / index[name + TWIN]["camera_exposure"]
+    views, lit = [], []
+    for i, view in enumerate(scene.views):
+        if not view.holdout:
+            continue
+        target, plain = load_target(scene, i), load_target(twin_scene, i)
+        shown = target.display(float(view.exposure))
+        drawn = plain.display(float(twin_scene.views[i].exposure) * gain)
+        covered = prepare(scene, i).frags.coverage()
+        views.append(image_errors(drawn, shown, target.counted, covered))
+        at = lit_pixels(twin_scene, i, covered, target.counted)
+        lit.append(delta_e((to_uint8(drawn) / 255.0)[at], shown[at]))
+    holdout = {k: summary(views)[k] for k in KEYS}
+    holdout["delta_e_lit_highlight"] = float(np.concatenate(lit).mean())
+    return {"material": name, "config": TWIN_RENDER, "holdout": holdout}
 
 
 def render_of(config: str) -> dict | None:
@@ -170,6 +205,8 @@ def run(materials, work: Path) -> dict:
             print(f"  {name:18s} {config:15s} {r['seconds']:6.1f} s  {r['status']}, "
                   f"{r['steps']} steps  held out ΔE00 {h['delta_e_mean']:.2f} (highlight "
                   f"{h['delta_e_highlight']:.2f})", flush=True)
+    for name in (n for n in materials if (lib.REFS / (n + TWIN)).is_dir()):
+        out[name, TWIN_RENDER] = twin_render(name)
     return out
 
 
@@ -227,12 +264,12 @@ def markdown(res: dict) -> str:
                        ("delta_e_lit_highlight", "lit highlight (the untextured twin's "
                         "brightest 5%)")):
         lines += [f"Held-out ΔE00, {title}:", "",
-                  "| material | " + " | ".join(CONFIGS) + " |",
-                  "|---|" + "---:|" * len(CONFIGS)]
+                  "| material | " + " | ".join(COLUMNS) + " |",
+                  "|---|" + "---:|" * len(COLUMNS)]
         for m in (m for m in mats if key in at[m, "preset"]["holdout"]):
             lines.append(f"| {m} | " + " | ".join(
                 f"{at[m, c]['holdout'][key]:.2f}" if key in at.get((m, c), {}).get("holdout", {})
-                else "—" for c in CONFIGS)
+                else "—" for c in COLUMNS)
                 + " |")
         lines.append("")
     return "\n".join(lines)
@@ -286,7 +323,9 @@ def main(argv=None) -> int:
                                  "date": now(), "seconds": seconds, "results": rows},
                                 indent=1) + "\n")
     print(markdown(json.loads(a.out.read_text())))
-    print(f"{len(results)} fits in {seconds:.0f} s; wrote {a.out}")
+    fits = sum(c != TWIN_RENDER for _, c in results)
+    print(f"{fits} fits and {len(results) - fits} twin renders scored in {seconds:.0f} s; "
+          f"wrote {a.out}")
     return 0
 
 

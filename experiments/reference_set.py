@@ -46,9 +46,10 @@ def main(argv=None) -> int:
                 print(f"{name} failed", file=sys.stderr)
                 return 1
             parts[name] = time.perf_counter() - t
+        rows = json.loads(Path(f"{tmp}/decomposition.json").read_text())["results"]
         fits = {"preset_library": len(json.loads(Path(f"{tmp}/library.json").read_text())[
-            "folders"]), "decomposition": len(json.loads(Path(
-                f"{tmp}/decomposition.json").read_text())["results"])}
+            "folders"]), "decomposition": sum(r["config"] != decomposition.TWIN_RENDER
+                                              for r in rows)}
     total = time.perf_counter() - t0
     a.out.write_text(json.dumps({
         "command": "python experiments/reference_set.py", "date": now(), "seconds": parts,
